@@ -1,6 +1,7 @@
 # Copyright 2026 ship_dmd_forecast contributors
 # SPDX-License-Identifier: Apache-2.0
-"""Augmented dynamic mode decomposition (ADMD) forecasting of ships in waves.
+"""
+Augmented dynamic mode decomposition (ADMD) forecasting of ships in waves.
 
 Layout: augmentation, admd and metrics are the ROS-free numerics core;
 simulation holds the ship-in-waves simulators; bagio writes and reads the rosbag2

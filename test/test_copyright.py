@@ -1,6 +1,7 @@
 # Copyright 2026 ship_dmd_forecast contributors
 # SPDX-License-Identifier: Apache-2.0
-"""Every source file carries the project's copyright and SPDX licence header.
+"""
+Every source file carries the project's copyright and SPDX licence header.
 
 ament_copyright is not available as a wheel, so this check is our own.
 """

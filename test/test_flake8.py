@@ -1,14 +1,14 @@
 # Copyright 2026 ship_dmd_forecast contributors
 # SPDX-License-Identifier: Apache-2.0
 """ament_flake8 over the package, tests, scripts and benchmarks (ament's configuration)."""
-import pytest
 from ament_flake8.main import main_with_errors
+import pytest
 
 
 @pytest.mark.flake8
 @pytest.mark.linter
 def test_flake8():
-    rc, errors = main_with_errors(argv=['ship_dmd_forecast', 'test', 'bench', 'examples',
+    rc, errors = main_with_errors(argv=['ship_dmd_forecast', 'test', 'bench', 'examples', 'scripts',
                                         'setup.py'])
     assert rc == 0, 'Found %d code style errors / warnings:\n' % len(errors) + \
         '\n'.join(errors)

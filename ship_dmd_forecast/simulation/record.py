@@ -1,6 +1,7 @@
 # Copyright 2026 ship_dmd_forecast contributors
 # SPDX-License-Identifier: Apache-2.0
-"""The simulators' common output: one uniformly sampled record of a ship's response.
+"""
+The simulators' common output: one uniformly sampled record of a ship's response.
 
 Bag writing (:mod:`ship_dmd_forecast.bagio`) consumes only this type, so a simulator is
 free in how it integrates as long as it returns a :class:`ShipRecord`.
@@ -13,7 +14,8 @@ import numpy as np
 
 @dataclass(frozen=True)
 class ShipRecord:
-    """Time histories of one simulated run, SI units, radians, REP 103 axes.
+    """
+    Time histories of one simulated run, SI units, radians, REP 103 axes.
 
     Attributes
     ----------
@@ -38,6 +40,7 @@ class ShipRecord:
     metadata : dict
         Case, seed, simulator version, sea state, nominal speed [m/s], mean encounter
         period [s] and anything else a reader needs to interpret the run.
+
     """
 
     case: str
