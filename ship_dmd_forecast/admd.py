@@ -132,27 +132,28 @@ def _standardise(x, history, standardize=True):
     if not standardize:
         ones = np.ones((x.shape[0], 1, x.shape[2]))
         return x, 0.0 * ones, ones
-    training = x[:, history:]
-    mean = training.mean(axis=1, keepdims=True)
-    scale = training.std(axis=1, keepdims=True)
+    mean = x[:, history:].mean(axis=1, keepdims=True)
+    centred = x - mean
+    scale = np.sqrt(np.mean(centred[:, history:] ** 2, axis=1, keepdims=True))
     constant = scale <= CONSTANT_CHANNEL_TOLERANCE * np.abs(mean)
     scale = np.where(constant | (scale == 0), 1.0, scale)
-    return (x - mean) / scale, mean, scale
+    return centred / scale, mean, scale
 
 
 def _state(xs, dt, nde, nts, delay_equivalent):
-    """Return the standardised training state (B, m, N) and whether it is the delay model."""
+    """Return the standardised training state (B, m, N) and whether it stands in for [X; D; S]."""
     history = history_length(nde, nts)
     n = xs.shape[-1]
     training = xs.shape[1] - history
-    if delay_equivalent and nde > 0 and nts > 0 and training - 1 >= n * (history + 1):
+    delay = nde == 0 or (delay_equivalent and nts > 0 and training - 1 >= n * (history + 1))
+    if delay:
+        # Pure-delay layout [x_k, x_{k-1}, ..., x_{k-p}]: the paper's [X; S] when nde = 0.
         lagged = lagged_windows(xs, history)
-        return lagged.reshape(xs.shape[0], training, n * (history + 1)), True
+        return lagged.reshape(xs.shape[0], training, n * (history + 1)), nde > 0
     state = augment(xs, dt, nde, nts)
-    if nde > 0:
-        derivatives = state[..., n:n * (nde + 1)]
-        rms = np.sqrt(np.mean(derivatives ** 2, axis=1, keepdims=True))
-        derivatives /= np.where(rms > 0, rms, 1.0)
+    derivatives = state[..., n:n * (nde + 1)]
+    rms = np.sqrt(np.mean(derivatives ** 2, axis=1, keepdims=True))
+    derivatives /= np.where(rms > 0, rms, 1.0)
     return state, False
 
 
@@ -178,13 +179,16 @@ def _amplitudes(modes, last):
     return (np.linalg.pinv(modes) @ last[..., None])[..., 0]
 
 
-def _unit_physical(modes, basis_modes, physical):
+def _unit_physical(modes, physical, basis_modes=None):
     """Scale mode columns to unit physical norm; replace vanished exact modes."""
-    norms = np.linalg.norm(modes, axis=1, keepdims=True)
-    # An exact mode vanishes only for lambda = 0, where the projected mode is the eigenvector.
-    modes = np.where(norms < 1e-10 * norms.max(axis=2, keepdims=True), basis_modes, modes)
-    scale = np.linalg.norm(modes[:, :physical], axis=1, keepdims=True)
     full = np.linalg.norm(modes, axis=1, keepdims=True)
+    if basis_modes is not None:
+        # An exact mode vanishes only for lambda = 0, where the projected mode is the
+        # eigenvector.
+        vanished = full < 1e-10 * full.max(axis=2, keepdims=True)
+        modes = np.where(vanished, basis_modes, modes)
+        full = np.linalg.norm(modes, axis=1, keepdims=True)
+    scale = np.linalg.norm(modes[:, :physical], axis=1, keepdims=True)
     return modes / np.where(scale > 1e-12 * full, scale, full)
 
 
@@ -212,20 +216,22 @@ def _regress(state, physical, stabilize):
     modes = np.zeros((batch, size, size), dtype=complex)
     for r in np.unique(rank):
         group = np.flatnonzero(rank == r)
+        if group.size == batch:
+            group = slice(None)           # the usual case: no gather copies
         if tall and r == size:
             gain = np.swapaxes(after[group], 1, 2) @ orthonormal[group]          # X' Q
             operator = np.swapaxes(
                 np.linalg.solve(triangular[group], np.swapaxes(gain, 1, 2)), 1, 2)
             lam, vectors = np.linalg.eig(operator)
-            vectors = _unit_physical(vectors, vectors, physical)
+            vectors = _unit_physical(vectors, physical)
         else:
             left, sigma_r, right_h = _svd(np.swapaxes(before[group], 1, 2))
             basis = left[:, :, :r]
             projected = (np.swapaxes(after[group], 1, 2)
                          @ (np.swapaxes(right_h[:, :r], 1, 2) / sigma_r[:, None, :r]))
             lam, reduced_vectors = np.linalg.eig(np.swapaxes(basis, 1, 2) @ projected)
-            vectors = _unit_physical(projected @ reduced_vectors, basis @ reduced_vectors,
-                                     physical)
+            vectors = _unit_physical(projected @ reduced_vectors, physical,
+                                     basis @ reduced_vectors)
         eigenvalues[group, :r] = lam
         amplitudes[group, :r] = _amplitudes(vectors, state[group, -1])
         modes[group, :, :r] = vectors
