@@ -32,7 +32,8 @@ class ShipRecord:
     rudder : ndarray, shape (K,)
         Rudder angle [rad], positive turning the ship to port (REP 103 sign).
     wave_elevation : ndarray, shape (K,)
-        Undisturbed wave elevation at the centre of gravity [m] (auxiliary).
+        Undisturbed wave elevation at the reference point [m] (auxiliary; the centre of
+        gravity for 5415M, midship for KCS).
     frame_id : str
         Frame of ``position``: ``'carriage'`` (5415M) or ``'earth'`` (KCS).
     thrust, torque : ndarray, shape (K,), optional
