@@ -1,0 +1,21 @@
+# 5415M course keeping in irregular stern-quartering waves: the paper's best setup for
+# NOW = 4 (NIW 8, NDE 2, NTS 2; Serani et al., sec. 5, 5415M contour plots).
+# State: ship motions in the carriage frame projected on the ship axes, plus rudder angle.
+forecaster:
+  ros__parameters:
+    variables: ['surge', 'sway', 'heave', 'roll', 'pitch', 'yaw', 'rudder']
+    niw: 8
+    nde: 2
+    nts: 2
+    now: 4
+    samples_per_wave: 32
+    # mean encounter period 2 pi m0 / m1 at Fr 0.33, heading 300 deg (bags: 16.42 s)
+    encounter_period: 16.42
+    te_variable: 'pitch'
+    refit_every: 1
+    stabilize: true
+    # odometry 20 Hz, rudder 10 Hz: four grid steps (dt = 0.513 s) of silence reset the grid
+    max_gap_s: 2.0
+    stale_timeout_s: 2.0
+    input_qos: 'sensor_data'
+    qos_depth: 50

@@ -1,0 +1,63 @@
+#!/usr/bin/env bash
+# Copyright 2026 ship_dmd_forecast contributors
+# SPDX-License-Identifier: Apache-2.0
+#
+# The README's demo: replay the 5415M bag (accelerated, with /clock) into the forecaster,
+# record its outputs to an MCAP bag, print a live summary and the roll monitor's view, then
+# draw one forecast against the realised motions. Run it through scripts/isolated.sh after
+# `make build` (`make demo` does both). Output: results/demo/.
+#
+#   DEMO_BAG (default bags/5415m_short), DEMO_RATE (default 25), DEMO_DURATION (bag seconds,
+#   default: the whole bag) override the defaults.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+if [ -z "${ROS_DOMAIN_ID:-}" ] || [ "${ROS_AUTOMATIC_DISCOVERY_RANGE:-}" != LOCALHOST ]; then
+  echo "demo.sh: run it through scripts/isolated.sh (make demo)" >&2
+  exit 2
+fi
+BAG=${DEMO_BAG:-bags/5415m_short}
+RATE=${DEMO_RATE:-25}
+OUT=results/demo
+PY=.venv/bin/python
+START=$(date +%s.%N)
+
+# what `ros2 run ship_dmd_forecast EXE` would execute
+PREFIX=$($PY -c 'from ament_index_python.packages import get_package_prefix as p; print(p("ship_dmd_forecast"))')
+BIN=$PREFIX/lib/ship_dmd_forecast
+PARAMS=$PREFIX/share/ship_dmd_forecast/config/5415m.yaml
+
+rm -rf "$OUT"
+mkdir -p "$OUT"
+PIDS=()
+stop_all() {
+  for pid in "${PIDS[@]}"; do kill -TERM "$pid" 2>/dev/null || true; done
+  for pid in "${PIDS[@]}"; do wait "$pid" 2>/dev/null || true; done
+}
+trap stop_all EXIT
+
+echo "demo: replaying $BAG at ${RATE}x into the forecaster (params $PARAMS)"
+"$BIN/forecaster" --ros-args --params-file "$PARAMS" -p use_sim_time:=true \
+  -p input_qos:=reliable -p qos_depth:=1000 >"$OUT/forecaster.log" 2>&1 &
+PIDS+=($!)
+"$BIN/record" "$OUT/outputs" --summary-period 4 --ros-args -p use_sim_time:=true &
+PIDS+=($!)
+"$BIN/roll_monitor" --ros-args -p limit:=0.35 >"$OUT/roll_monitor.log" 2>&1 &
+PIDS+=($!)
+
+REPLAY_ARGS=("$BAG" --rate "$RATE" --clock --wait-subscribers 20)
+if [ -n "${DEMO_DURATION:-}" ]; then REPLAY_ARGS+=(--duration "$DEMO_DURATION"); fi
+"$BIN/replay" "${REPLAY_ARGS[@]}"
+sleep 1.5
+stop_all
+trap - EXIT
+
+echo "demo: roll monitor, last forecasts:"
+grep 'predicted max' "$OUT/roll_monitor.log" | tail -n 3 | sed 's/^\[[^]]*\] \[[^]]*\] \[roll_monitor\]: /  /'
+if grep -q 'WARN\|ERROR' "$OUT/forecaster.log"; then
+  echo "demo: forecaster warnings:"
+  grep 'WARN\|ERROR' "$OUT/forecaster.log" | head -n 5 | sed 's/^/  /'
+fi
+"$BIN/record" "$OUT/outputs" --plot "$OUT/forecast_vs_realised.png" --source "$BAG"
+END=$(date +%s.%N)
+printf 'demo: done in %.1f s; bag %s, log %s/forecaster.log\n' \
+  "$(echo "$END - $START" | bc)" "$OUT/outputs" "$OUT"

@@ -1,0 +1,509 @@
+# Copyright 2026 ship_dmd_forecast contributors
+# SPDX-License-Identifier: Apache-2.0
+"""
+The forecaster node driven through its callbacks by bag messages (no DDS traffic).
+
+The node is created in an rclpy context (run under scripts/isolated.sh), but messages are
+handed to its subscription callbacks directly and its publishers are replaced by recorders,
+so the results are deterministic. Forecasts are compared with the offline path:
+:func:`ship_dmd_forecast.grid.resample_bag` and :class:`ship_dmd_forecast.admd.ADMD`.
+"""
+from pathlib import Path
+import time
+
+import numpy as np
+import pytest
+import rclpy
+from rclpy.parameter import Parameter
+from rclpy.serialization import deserialize_message, serialize_message
+from rosbags.rosbag2 import Reader, StoragePlugin, Writer
+from rosbags.typesys import get_typestore, Stores
+from ship_dmd_forecast.admd import ADMD
+from ship_dmd_forecast.augmentation import history_length
+from ship_dmd_forecast.grid import resample_bag
+from ship_dmd_forecast.ros.forecaster_node import _EventLog, ForecasterNode, limit_blas_threads
+
+pytestmark = pytest.mark.ros
+
+NS = 1_000_000_000
+TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
+BAGS = Path(__file__).resolve().parents[1] / 'bags'
+CONFIG = Path(__file__).resolve().parents[1] / 'config'
+VARIABLES = ['surge', 'sway', 'heave', 'roll', 'pitch', 'yaw', 'rudder']
+
+
+# -- a small synthetic bag written with rosbags ------------------------------------------------
+
+def _motions(t, period):
+    """Deterministic multi-frequency motions (not a ship model; a test signal)."""
+    w = 2 * np.pi / period
+    heave = 0.8 * np.sin(w * t) + 0.2 * np.sin(1.37 * w * t + 0.3)
+    roll = 0.15 * np.sin(w * t + 1.0) + 0.05 * np.sin(0.71 * w * t)
+    pitch = 0.04 * np.sin(w * t - 0.4) + 0.01 * np.sin(2.1 * w * t)
+    yaw = 0.05 * np.sin(0.5 * w * t) + 0.02 * np.sin(w * t + 2.0)
+    x = 3.0 * t + 0.5 * np.sin(w * t)
+    y = 0.4 * np.sin(0.5 * w * t + 0.2)
+    rudder = -2.0 * yaw - 0.1 * np.cos(0.5 * w * t)
+    return x, y, heave, roll, pitch, yaw, rudder
+
+
+def _quaternion(roll, pitch, yaw):
+    cr, sr = np.cos(roll / 2), np.sin(roll / 2)
+    cp, sp = np.cos(pitch / 2), np.sin(pitch / 2)
+    cy, sy = np.cos(yaw / 2), np.sin(yaw / 2)
+    return (sr * cp * cy - cr * sp * sy, cr * sp * cy + sr * cp * sy,
+            cr * cp * sy - sr * sp * cy, cr * cp * cy + sr * sp * sy)
+
+
+def _header(stamp, frame):
+    types = TYPESTORE.types
+    return types['std_msgs/msg/Header'](
+        stamp=types['builtin_interfaces/msg/Time'](sec=stamp // NS, nanosec=stamp % NS),
+        frame_id=frame)
+
+
+def _odometry(stamp, x, y, z, roll, pitch, yaw, u=3.0):
+    t = TYPESTORE.types
+    qx, qy, qz, qw = _quaternion(roll, pitch, yaw)
+    vec = t['geometry_msgs/msg/Vector3']
+    return t['nav_msgs/msg/Odometry'](
+        header=_header(stamp, 'carriage'), child_frame_id='base_link',
+        pose=t['geometry_msgs/msg/PoseWithCovariance'](
+            pose=t['geometry_msgs/msg/Pose'](
+                position=t['geometry_msgs/msg/Point'](x=x, y=y, z=z),
+                orientation=t['geometry_msgs/msg/Quaternion'](x=qx, y=qy, z=qz, w=qw)),
+            covariance=np.zeros(36)),
+        twist=t['geometry_msgs/msg/TwistWithCovariance'](
+            twist=t['geometry_msgs/msg/Twist'](
+                linear=vec(x=u, y=0.0, z=0.0), angular=vec(x=0.0, y=0.0, z=0.0)),
+            covariance=np.zeros(36)))
+
+
+def _joint_state(stamp, angle, name='rudder'):
+    return TYPESTORE.types['sensor_msgs/msg/JointState'](
+        header=_header(stamp, 'base_link'), name=[name], position=np.array([angle]),
+        velocity=np.zeros(0), effort=np.zeros(0))
+
+
+def write_test_bag(path, duration_s=60.0, period_s=2.0, odometry_hz=50.0, rudder_hz=20.0,
+                   start_s=100.0):
+    """Write a two-topic 5415M-like bag; return the list of (topic, stamp, rosbags msg)."""
+    messages = []
+    for stamp in np.arange(0, duration_s * NS, NS / odometry_hz).astype(np.int64):
+        t = stamp / NS
+        x, y, z, roll, pitch, yaw, _ = _motions(t, period_s)
+        messages.append(('/ship/odometry', int(stamp + start_s * NS),
+                         _odometry(int(stamp + start_s * NS), x, y, z, roll, pitch, yaw)))
+    offset = int(0.013 * NS)
+    for stamp in np.arange(offset, duration_s * NS, NS / rudder_hz).astype(np.int64):
+        rudder = _motions(stamp / NS, period_s)[-1]
+        messages.append(('/ship/rudder', int(stamp + start_s * NS),
+                         _joint_state(int(stamp + start_s * NS), rudder)))
+    messages.sort(key=lambda m: m[1])
+    with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        connections = {
+            '/ship/odometry': writer.add_connection('/ship/odometry', 'nav_msgs/msg/Odometry',
+                                                    typestore=TYPESTORE),
+            '/ship/rudder': writer.add_connection('/ship/rudder', 'sensor_msgs/msg/JointState',
+                                                  typestore=TYPESTORE)}
+        for topic, stamp, msg in messages:
+            raw = TYPESTORE.serialize_cdr(msg, connections[topic].msgtype)
+            writer.write(connections[topic], stamp, raw)
+    return messages
+
+
+def bag_messages(path):
+    """Yield (kind, rclpy message) of a bag in log-time order, deserialized by rclpy."""
+    from geometry_msgs.msg import WrenchStamped
+    from nav_msgs.msg import Odometry
+    from sensor_msgs.msg import JointState
+    classes = {'nav_msgs/msg/Odometry': ('odometry', Odometry),
+               'sensor_msgs/msg/JointState': ('rudder', JointState),
+               'geometry_msgs/msg/WrenchStamped': ('propeller', WrenchStamped)}
+    with Reader(path) as reader:
+        for connection, _, raw in reader.messages():
+            kind, cls = classes[connection.msgtype]
+            yield kind, deserialize_message(bytes(raw), cls)
+
+
+class Recorder:
+    """Stands in for a publisher: keeps a copy of what would have gone on the wire."""
+
+    def __init__(self):
+        """Start empty."""
+        self.messages = []
+
+    def publish(self, msg):
+        """Keep ``msg`` as serialized and deserialized again."""
+        self.messages.append(deserialize_message(serialize_message(msg), type(msg)))
+
+
+def make_node(**params):
+    """Create a ForecasterNode with parameter overrides and recording publishers."""
+    overrides = [Parameter(k, value=v) for k, v in params.items()]
+    node = ForecasterNode(parameter_overrides=overrides)
+    for name in ('pub_forecast', 'pub_trajectory', 'pub_modes', 'pub_period',
+                 'pub_diagnostics'):
+        setattr(node, name, Recorder())
+    return node
+
+
+def feed(node, messages):
+    """Hand (kind, message) pairs to the node's input callbacks."""
+    for kind, msg in messages:
+        getattr(node, f'on_{kind}')(msg)
+
+
+def diagnostics_values(node):
+    """Return the node's DiagnosticStatus and its values as a dict."""
+    status = node.diagnostics()
+    return status, {kv.key: kv.value for kv in status.values}
+
+
+@pytest.fixture(scope='module')
+def ros_context():
+    """Provide an rclpy context for the module (and one BLAS thread, as the node's main)."""
+    limit_blas_threads(1)
+    rclpy.init()
+    yield
+    rclpy.shutdown()
+
+
+@pytest.fixture(scope='module')
+def synthetic_bag(tmp_path_factory):
+    """Write the synthetic bag once per module."""
+    path = tmp_path_factory.mktemp('bags') / 'synthetic'
+    write_test_bag(path)
+    return path
+
+
+# -- forecasts equal the offline core ----------------------------------------------------------
+
+def _check_against_offline(node, bag, period, niw, nde, nts, now, spw=32, max_gap_s=0.25,
+                           variables=VARIABLES):
+    dt = period / spw
+    series = resample_bag(bag, variables, samples_per_wave=spw, encounter_period_s=period,
+                          max_gap_s=max_gap_s)
+    length = spw * niw + history_length(nde, nts)
+    steps = now * spw
+    trajectories = node.pub_trajectory.messages
+    forecasts = node.pub_forecast.messages
+    modes = node.pub_modes.messages
+    assert len(trajectories) == len(forecasts) == len(modes) >= 5
+    index = {int(s): i for i, s in enumerate(series.stamps_ns)}
+    previous = None
+    for traj, fc, md in zip(trajectories, forecasts, modes):
+        stamp = traj.header.stamp.sec * NS + traj.header.stamp.nanosec
+        last = index[stamp]
+        window = series.values[last - length + 1:last + 1]
+        assert window.shape == (length, len(variables))
+        model = ADMD(nde=nde, nts=nts, stabilize=True).fit(window, dt)
+        expected = model.forecast(steps)
+        got = np.frombuffer(fc.data, dtype=float).reshape(steps, len(variables))
+        np.testing.assert_allclose(got, expected, rtol=0, atol=1e-9)
+        positions = np.array([p.positions for p in traj.points])
+        np.testing.assert_array_equal(positions, got)
+        np.testing.assert_allclose(np.frombuffer(md.data).reshape(-1, 3),
+                                   model.modes().as_array(), rtol=0, atol=1e-9)
+        assert [d.label for d in fc.layout.dim] == ['step', 'variable']
+        assert [d.size for d in fc.layout.dim] == [steps, len(variables)]
+        assert [d.label for d in md.layout.dim] == ['mode', 'quantity']
+        assert list(traj.joint_names) == list(variables)
+        offsets = [p.time_from_start.sec * NS + p.time_from_start.nanosec for p in traj.points]
+        np.testing.assert_allclose(offsets, (np.arange(steps) + 1) * dt * NS, atol=1)
+        if previous is not None:   # refit every wave: 32 grid rows apart
+            assert last - previous == spw
+        previous = last
+    return series
+
+
+def test_forecasts_equal_the_offline_core(ros_context, synthetic_bag):
+    """Forecasts equal the offline core."""
+    node = make_node(encounter_period=2.0, max_gap_s=0.25)
+    try:
+        ring = node.engine.grid.ring
+        storage = ring._values.ctypes.data
+        feed(node, bag_messages(synthetic_bag))
+        _check_against_offline(node, synthetic_bag, 2.0, niw=8, nde=2, nts=2, now=4)
+        # the window buffer was allocated once and the topic queues stay short
+        assert node.engine.grid.ring is ring and ring._values.ctypes.data == storage
+        assert all(len(t.samples) <= 3 for t in node.engine.grid.topics.values())
+        status, values = diagnostics_values(node)
+        assert status.level == b'\x00', status.message
+        assert int(values['forecasts_published']) == len(node.pub_forecast.messages)
+        assert values['skill_nrmse_now_1'] != 'n/a'
+        assert float(values['skill_nrmse_now_1']) < float(values['skill_nrmse_now_4'])
+        assert float(values['encounter_period_s']) == 2.0
+        assert abs(float(values['encounter_period_estimate_s']) - 2.0) < 0.2
+    finally:
+        node.destroy_node()
+
+
+@pytest.mark.parametrize('bag, params', [('5415m_short', '5415m.yaml'),
+                                         ('kcs_short', 'kcs.yaml')])
+def test_forecasts_equal_the_offline_core_on_the_committed_bags(ros_context, bag, params):
+    """Forecasts equal the offline core on the committed bags, with the shipped configs."""
+    import yaml
+    if not (BAGS / bag).is_dir():
+        pytest.skip(f'bags/{bag} not built')
+    config = yaml.safe_load((CONFIG / params).read_text())['forecaster']['ros__parameters']
+    node = make_node(**config)
+    try:
+        feed(node, bag_messages(BAGS / bag))
+        _check_against_offline(node, BAGS / bag, config['encounter_period'], config['niw'],
+                               config['nde'], config['nts'], config['now'],
+                               max_gap_s=config['max_gap_s'], variables=config['variables'])
+    finally:
+        node.destroy_node()
+
+
+def test_encounter_period_estimated_online(ros_context, synthetic_bag):
+    """Encounter period estimated online."""
+    node = make_node(encounter_period=0.0, te_variable='heave', niw=4)
+    try:
+        feed(node, bag_messages(synthetic_bag))
+        status, values = diagnostics_values(node)
+        estimate = float(values['encounter_period_s'])
+        # the up-crossing period of heave, whose main component has a 2 s period
+        assert abs(estimate - 2.0) < 0.1
+        assert len(node.pub_forecast.messages) > 5
+        traj = node.pub_trajectory.messages[-1]
+        dt = (traj.points[0].time_from_start.nanosec
+              + traj.points[0].time_from_start.sec * NS) / NS
+        period = node.pub_period.messages[-1].data
+        assert dt == pytest.approx(period / 32, rel=1e-6)
+        assert period == pytest.approx(estimate, rel=1e-3)
+    finally:
+        node.destroy_node()
+
+
+# -- bad input -----------------------------------------------------------------------------------
+
+def _all_finite(node):
+    for msg in node.pub_forecast.messages + node.pub_modes.messages:
+        assert np.all(np.isfinite(np.frombuffer(msg.data)))
+    for traj in node.pub_trajectory.messages:
+        assert np.all(np.isfinite([p.positions for p in traj.points]))
+
+
+def test_bad_input_is_rejected_counted_and_the_node_resumes(ros_context, synthetic_bag):
+    """Bad input is rejected counted and the node resumes."""
+    messages = list(bag_messages(synthetic_bag))
+    node = make_node(encounter_period=2.0, max_gap_s=0.25, niw=2, now=1)
+    published = []
+    try:
+        first = messages[:len(messages) // 3]
+        feed(node, first)
+        published.append(len(node.pub_forecast.messages))
+        assert published[-1] > 0
+        # NaN, inf and absurd values, a quaternion that is not a rotation
+        odometry = [m for k, m in first if k == 'odometry'][-1]
+        bad = []
+        for field, value in (('z', float('nan')), ('x', float('inf')), ('z', 1e9)):
+            msg = deserialize_copy(odometry)
+            setattr(msg.pose.pose.position, field, value)
+            msg.header.stamp.nanosec = (msg.header.stamp.nanosec + 1000) % NS
+            bad.append(('odometry', msg))
+        msg = deserialize_copy(odometry)
+        msg.pose.pose.orientation.w = 3.0
+        bad.append(('odometry', msg))
+        # duplicate and out-of-order stamps, a JointState without the rudder joint
+        bad.append(('odometry', odometry))
+        bad.append(('odometry', [m for k, m in first if k == 'odometry'][-3]))
+        from sensor_msgs.msg import JointState
+        bad.append(('rudder', JointState(name=['flap'], position=[0.1])))
+        feed(node, bad)
+        status, values = diagnostics_values(node)
+        assert status.level == b'\x01'
+        assert 'rejected samples' in status.message
+        for key, count in (('rejected_nonfinite', 2), ('rejected_absurd', 2),
+                           ('rejected_duplicate', 1), ('rejected_out_of_order', 1),
+                           ('rejected_malformed', 1)):
+            assert int(values[key]) == count, key
+        # a gap of 2 s on both topics: reset, warm-up, forecasts again; none across the gap
+        second = messages[len(messages) // 3:]
+        stamps = [stamp_of(m) for _, m in second]
+        gap_start, gap_end = stamps[0], stamps[0] + 2 * NS
+        after_gap = [(k, m) for (k, m), s in zip(second, stamps) if s >= gap_end]
+        count_before = len(node.pub_forecast.messages)
+        feed(node, after_gap[:len(after_gap) // 2])
+        status, values = diagnostics_values(node)
+        assert int(values['reset_gap']) == 1
+        assert 'grid reset: gap 1' in status.message
+        assert len(node.pub_forecast.messages) > count_before
+        # then the bag loops: a jump back in time resets and it resumes again
+        count_before = len(node.pub_forecast.messages)
+        feed(node, messages[:len(messages) // 3])
+        status, values = diagnostics_values(node)
+        assert int(values['reset_time_jump']) == 1
+        assert len(node.pub_forecast.messages) > count_before
+        for traj in node.pub_trajectory.messages:
+            last = traj.header.stamp.sec * NS + traj.header.stamp.nanosec
+            first_stamp = last - (2 * 32 + history_length(2, 2) - 1) * (2.0 / 32) * NS
+            assert last < gap_start or first_stamp >= gap_end - 1
+        _all_finite(node)
+        assert node.internal_errors == 0
+    finally:
+        node.destroy_node()
+
+
+def deserialize_copy(msg):
+    """Return an independent copy of a message."""
+    return deserialize_message(serialize_message(msg), type(msg))
+
+
+def stamp_of(msg):
+    """Return the header stamp of a message [ns]."""
+    return msg.header.stamp.sec * NS + msg.header.stamp.nanosec
+
+
+def test_each_kind_of_event_is_logged_once_then_throttled():
+    """Each kind of event is logged once, then at most once per period with a count."""
+    class Logger:
+        def __init__(self):
+            self.lines = []
+
+        def warning(self, text):
+            self.lines.append(text)
+
+    logger = Logger()
+    events = _EventLog(logger, period_s=0.2)
+    for _ in range(50):
+        events.warn('nonfinite', 'rejected: nonfinite')
+        events.warn('gap', 'reset: gap')
+    assert logger.lines == ['rejected: nonfinite', 'reset: gap']
+    time.sleep(0.25)
+    events.warn('nonfinite', 'rejected: nonfinite')
+    assert logger.lines[-1] == 'rejected: nonfinite (49 more since the last report)'
+
+
+def test_silent_topic_is_reported_stale(ros_context, synthetic_bag):
+    """Silent topic is reported stale."""
+    node = make_node(encounter_period=2.0, stale_timeout_s=0.2)
+    try:
+        messages = list(bag_messages(synthetic_bag))[:500]
+        feed(node, messages)
+        feed(node, [(k, m) for k, m in messages[500:800] if k == 'odometry'])
+        time.sleep(0.25)
+        feed(node, [m for m in list(bag_messages(synthetic_bag))[500:900]
+                    if m[0] == 'odometry'][-5:])
+        status, _ = diagnostics_values(node)
+        assert status.level == b'\x01'
+        assert 'stale input: /ship/rudder' in status.message
+        assert '/ship/odometry' not in status.message
+    finally:
+        node.destroy_node()
+
+
+def test_a_fit_failure_is_reported_not_published(ros_context, synthetic_bag):
+    """A fit failure is reported not published."""
+    node = make_node(encounter_period=2.0, niw=2, now=1)
+    try:
+        def failing_fit(snapshots, dt):
+            """Stand in for a fit that fails."""
+            raise ValueError('singular window')
+        node.engine.model.fit = failing_fit
+        feed(node, list(bag_messages(synthetic_bag))[:1500])
+        status, values = diagnostics_values(node)
+        assert status.level == b'\x02'
+        assert 'fit failed: singular window' in status.message
+        assert int(values['fit_failures']) > 0
+        assert node.pub_forecast.messages == []
+    finally:
+        node.destroy_node()
+
+
+# -- parameters ----------------------------------------------------------------------------------
+
+@pytest.mark.parametrize('name, value, reason', [
+    ('niw', 0, 'niw must be an integer in 1..64'),
+    ('nde', 5, 'nde must be an integer in 0..4'),
+    ('nts', 17, 'nts must be an integer in 0..16'),
+    ('now', 0, 'now must be an integer in 1..16'),
+    ('samples_per_wave', 2, 'samples_per_wave must be an integer in 4..256'),
+    ('encounter_period', -1.0, 'encounter_period must be a finite number >= 0'),
+    ('encounter_period', float('nan'), 'encounter_period must be a finite number >= 0'),
+    ('variables', ['roll', 'heel'], "unknown variable(s) ['heel']"),
+    ('variables', ['roll', 'roll'], "duplicate variable(s) ['roll']"),
+    ('te_variable', 'wave', "unknown variable 'wave'"),
+    ('te_tolerance', 1.5, 'te_tolerance must be in (0, 1)'),
+    ('max_gap_s', -0.1, 'max_gap_s must be a finite number >= 0'),
+    ('odometry_topic', 'not a topic', 'invalid topic name'),
+    ('input_qos', 'fast', "input_qos must be one of ['sensor_data', 'reliable'"),
+    ('refit_every', 0, 'refit_every must be an integer in 1..64'),
+])
+def test_invalid_parameters_are_rejected_with_a_reason(ros_context, name, value, reason):
+    """Invalid parameters are rejected with a reason."""
+    node = make_node(encounter_period=2.0)
+    try:
+        before = node.get_parameter(name).value
+        (result,) = node.set_parameters([Parameter(name, value=value)])
+        assert not result.successful
+        assert reason in result.reason
+        assert node.get_parameter(name).value == before
+    finally:
+        node.destroy_node()
+
+
+def test_wrong_types_and_read_only_parameters_are_rejected(ros_context):
+    """Wrong types and read only parameters are rejected."""
+    node = make_node(encounter_period=2.0)
+    try:
+        (result,) = node.set_parameters([Parameter('niw', value='eight')])
+        assert not result.successful and 'type' in result.reason.lower()
+        (result,) = node.set_parameters([Parameter('executor', value='single_threaded')])
+        assert not result.successful and 'read-only' in result.reason
+    finally:
+        node.destroy_node()
+
+
+def test_invalid_initial_parameters_raise(ros_context):
+    """Invalid initial parameters raise."""
+    with pytest.raises(ValueError, match='nde must be an integer in 0..4'):
+        ForecasterNode(parameter_overrides=[Parameter('nde', value=7)])
+
+
+def test_runtime_changes_take_effect(ros_context, synthetic_bag):
+    """Runtime changes take effect."""
+    messages = list(bag_messages(synthetic_bag))
+    node = make_node(encounter_period=2.0, niw=2, now=2)
+    try:
+        feed(node, messages[:1500])
+        assert len(node.pub_forecast.messages[-1].data) == 2 * 32 * 7
+        # horizon and model orders: no restart, next refit uses them
+        results = node.set_parameters([Parameter('now', value=1), Parameter('nts', value=4)])
+        assert all(r.successful for r in results)
+        count = len(node.pub_forecast.messages)
+        feed(node, messages[1500:2000])
+        assert len(node.pub_forecast.messages) > count
+        assert len(node.pub_forecast.messages[-1].data) == 1 * 32 * 7
+        assert node.engine.window_length == 2 * 32 + 4
+        # the state: restarts the grid with the new variables
+        (result,) = node.set_parameters([Parameter('variables', value=['heave', 'roll'])])
+        assert result.successful
+        assert node.engine.grid.ring.count == 0
+        feed(node, messages[2000:])
+        last = node.pub_trajectory.messages[-1]
+        assert list(last.joint_names) == ['heave', 'roll']
+        # topic names: the subscription moves
+        (result,) = node.set_parameters([Parameter('odometry_topic', value='/other/odom')])
+        assert result.successful
+        assert '/other/odom' in [t for t, _, _ in node._inputs.values()]
+    finally:
+        node.destroy_node()
+
+
+def test_roll_monitor_peak_reads_by_name_and_timing():
+    """The roll monitor finds the variable by name and times the peak from the header."""
+    from builtin_interfaces.msg import Duration, Time
+    from ship_dmd_forecast.ros.roll_monitor import peak
+    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+    msg = JointTrajectory()
+    msg.header.stamp = Time(sec=100, nanosec=500_000_000)
+    msg.joint_names = ['pitch', 'roll']
+    rolls = [0.1, -0.3, 0.25]
+    msg.points = [JointTrajectoryPoint(positions=[0.9, r],
+                                       time_from_start=Duration(sec=k + 1))
+                  for k, r in enumerate(rolls)]
+    assert peak(msg, 'roll') == (0.3, -0.3, 2.0, 102.5)
+    assert peak(msg, 'yaw') is None
