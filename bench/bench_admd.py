@@ -13,14 +13,18 @@ Usage: ``python bench/bench_admd.py [--windows 60] [--profile]``.
 """
 import argparse
 import cProfile
+import os
 import pstats
 import statistics
 import time
 import warnings
 
-import numpy as np
+# One BLAS thread for both libraries: small matrices, and threads only contend on 2 cores.
+os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
 
-from ship_dmd_forecast.admd import ADMD, forecast_windows
+import numpy as np  # noqa: E402  (after the thread setting)
+
+from ship_dmd_forecast.admd import ADMD, forecast_windows  # noqa: E402, I100
 
 SETUPS = ((8, 0, 0), (8, 2, 2), (8, 4, 2), (4, 0, 8), (8, 0, 16))   # (NIW, NDE, NTS)
 SAMPLES_PER_WAVE = 32
@@ -59,13 +63,13 @@ def time_calls(function, windows):
 
 
 def admd_call(nde, nts):
-    """One ADMD fit + forecast per window, configured once."""
+    """Return one ADMD fit + forecast per window, configured once."""
     model = ADMD(nde=nde, nts=nts, stabilize=False)
     return lambda window: model.fit(window, DT).forecast(STEPS)
 
 
 def pydmd_call(nde, nts):
-    """PyDMD HankelDMD doing the same work on the same standardised window."""
+    """Return a PyDMD HankelDMD call doing the same work on the same standardised window."""
     from pydmd import DMD, HankelDMD
     history = max(nts, nde + 1 if nde > 0 else 0)
 
