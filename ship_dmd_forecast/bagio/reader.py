@@ -1,0 +1,477 @@
+# Copyright 2026 ship_dmd_forecast contributors
+# SPDX-License-Identifier: Apache-2.0
+"""
+Read the project's rosbag2 MCAP bags into stamp and field arrays.
+
+Two independent readers return the same :class:`BagData`:
+
+- :func:`read_bag` uses rosbags (rosbag2 directory reader, ROS 2 Jazzy typestore). Topics
+  whose CDR messages all share one layout (same length and same string/sequence headers, as
+  every bag written by :mod:`ship_dmd_forecast.bagio.writer`) are decoded in one vectorised
+  pass over the raw bytes; any other topic is deserialized message by message.
+- :func:`read_bag_mcap` uses the ``mcap`` library and the ``mcap_ros2`` decoder on every
+  message, sharing no decoding code with :func:`read_bag`; it exists to cross-check it.
+
+Both reduce messages with :func:`ship_dmd_forecast.bagio.schema.fields_from_message` (or its
+vectorised equivalent) so the field layout is :data:`~ship_dmd_forecast.bagio.schema.FIELDS`.
+"""
+from dataclasses import dataclass, field
+import hashlib
+import json
+from pathlib import Path
+import struct
+
+import numpy as np
+from rosbags.rosbag2 import Reader
+from rosbags.typesys import get_typestore, Stores
+from ship_dmd_forecast.bagio.schema import FIELDS, fields_from_message, RUDDER_JOINT
+from ship_dmd_forecast.bagio.schema import stamp_ns, TOPICS
+from ship_dmd_forecast.bagio.writer import CUSTOM_DATA_KEY, SIDECAR_NAME
+import yaml
+
+#: Kinds a bag must contain unless the caller asks otherwise.
+REQUIRED_KINDS = ('odometry', 'rudder')
+
+_TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
+
+
+@dataclass(frozen=True)
+class TopicData:
+    """
+    All messages of one topic, as arrays in bag order.
+
+    Attributes
+    ----------
+    kind : str
+        Input kind (key of :data:`~ship_dmd_forecast.bagio.schema.TOPICS`).
+    topic, msgtype : str
+        Topic name and ROS message type.
+    fields : tuple of str
+        Column names of ``values`` (:data:`~ship_dmd_forecast.bagio.schema.FIELDS`).
+    stamps_ns : ndarray of int64, shape (N,)
+        Header stamps [ns].
+    receive_ns : ndarray of int64, shape (N,)
+        Bag receive (log) times [ns].
+    values : ndarray of float, shape (N, len(fields))
+        Message fields (SI units, radians).
+    frame_id : str
+        ``header.frame_id`` of the first message.
+    decode : str
+        ``'vectorised'``, ``'per-message'`` (rosbags) or ``'mcap_ros2'``.
+
+    """
+
+    kind: str
+    topic: str
+    msgtype: str
+    fields: tuple
+    stamps_ns: np.ndarray
+    receive_ns: np.ndarray
+    values: np.ndarray
+    frame_id: str
+    decode: str
+
+    def __len__(self):
+        """Return the number of messages."""
+        return int(self.stamps_ns.size)
+
+    def column(self, name):
+        """Return the values of field ``name`` (1-D array)."""
+        return self.values[:, self.fields.index(name)]
+
+
+@dataclass(frozen=True)
+class BagData:
+    """
+    Contents of one bag.
+
+    Attributes
+    ----------
+    path : Path
+        Bag directory.
+    topics : dict of str to TopicData
+        Decoded topics by kind.
+    metadata : dict
+        The run's metadata: the sidecar JSON, else the ``custom_data`` JSON, else empty.
+    info : dict
+        Bag-level facts: ``version``, ``storage_identifier``, ``compression_mode``,
+        ``compression_format``, ``custom_data``, ``topics`` (name to type, serialization
+        format and count) and, from :func:`read_bag_mcap`, ``chunk_compression``.
+
+    """
+
+    path: Path
+    topics: dict
+    metadata: dict = field(default_factory=dict)
+    info: dict = field(default_factory=dict)
+
+    def __getitem__(self, kind):
+        """Return the :class:`TopicData` of ``kind``."""
+        return self.topics[kind]
+
+    def __contains__(self, kind):
+        """Return whether the bag holds topic ``kind``."""
+        return kind in self.topics
+
+
+def _bag_dir(path):
+    """Return the bag directory of ``path`` (a bag directory or its ``.mcap`` file)."""
+    path = Path(path)
+    if not path.exists():
+        raise ValueError(f'bag {path} does not exist')
+    if path.is_file():
+        if path.suffix != '.mcap' or not (path.parent / 'metadata.yaml').exists():
+            raise ValueError(f'{path} is not a rosbag2 bag directory or its .mcap file')
+        path = path.parent
+    if not (path / 'metadata.yaml').is_file():
+        raise ValueError(f'{path} is not a rosbag2 bag: metadata.yaml is missing')
+    return path
+
+
+def _bag_metadata(directory, verify):
+    """Return (rosbag2 information dict, run metadata dict) of a bag directory."""
+    try:
+        text = (directory / 'metadata.yaml').read_text(encoding='utf-8')
+        information = yaml.safe_load(text)['rosbag2_bagfile_information']
+        custom_data = information.get('custom_data')
+    except (OSError, UnicodeDecodeError, yaml.YAMLError, KeyError, TypeError,
+            AttributeError) as error:
+        raise ValueError(f'bag {directory}: unreadable metadata.yaml ({error})') from None
+    metadata = _run_metadata(directory, custom_data)
+    if verify and 'storage_sha256' in metadata:
+        storage = directory / Path(metadata.get('storage_file', '')).name
+        try:
+            digest = hashlib.sha256(storage.read_bytes()).hexdigest()
+        except OSError as error:
+            raise ValueError(f'bag {directory}: storage file unreadable ({error})') from None
+        if digest != metadata['storage_sha256']:
+            raise ValueError(f'bag {directory}: {storage.name} does not match the SHA-256 '
+                             f'recorded in {SIDECAR_NAME} (damaged or modified file)')
+    return information, metadata
+
+
+def _run_metadata(directory, custom_data):
+    sidecar = directory / SIDECAR_NAME
+    try:
+        if sidecar.is_file():
+            return json.loads(sidecar.read_text(encoding='utf-8'))
+        if custom_data and CUSTOM_DATA_KEY in custom_data:
+            return json.loads(custom_data[CUSTOM_DATA_KEY])
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as error:
+        raise ValueError(f'bag {directory}: unreadable run metadata ({error})') from None
+    return {}
+
+
+def _info(information):
+    topics = {}
+    for entry in information.get('topics_with_message_count', []):
+        meta = entry['topic_metadata']
+        topics[meta['name']] = {'type': meta['type'],
+                                'serialization_format': meta['serialization_format'],
+                                'type_description_hash': meta.get('type_description_hash'),
+                                'message_count': entry['message_count']}
+    return {
+        'version': information.get('version'),
+        'storage_identifier': information.get('storage_identifier'),
+        'compression_mode': information.get('compression_mode'),
+        'compression_format': information.get('compression_format'),
+        'message_count': information.get('message_count'),
+        'starting_time_ns': information.get('starting_time', {}).get('nanoseconds_since_epoch'),
+        'duration_ns': information.get('duration', {}).get('nanoseconds'),
+        'ros_distro': information.get('ros_distro'),
+        'custom_data': dict(information.get('custom_data') or {}),
+        'topics': topics,
+    }
+
+
+def _select(available, topics, required):
+    """
+    Map kind to topic name for the kinds present; check types and required kinds.
+
+    ``available`` maps topic name to message type.
+    """
+    unknown = sorted(set(required) - set(TOPICS)) + sorted(set(topics or {}) - set(TOPICS))
+    if unknown:
+        raise ValueError(f'unknown topic kinds {unknown}; expected some of {sorted(TOPICS)}')
+    names = {kind: (topics or {}).get(kind, TOPICS[kind][0]) for kind in TOPICS}
+    selected = {}
+    for kind, name in names.items():
+        if name not in available:
+            continue
+        if available[name] != TOPICS[kind][1]:
+            raise ValueError(f'topic {name} has type {available[name]}, '
+                             f'expected {TOPICS[kind][1]}')
+        selected[kind] = name
+    missing = [names[kind] for kind in required if kind not in selected]
+    if missing:
+        raise ValueError(f'bag lacks required topic(s) {missing}; it has {sorted(available)}')
+    return selected
+
+
+# --- vectorised CDR decoding ----------------------------------------------------------------
+
+def _align(pos, size):
+    return (pos + size - 1) // size * size
+
+
+def _string(body, pos):
+    """Return (text, end) of the CDR string at ``pos`` (body offsets)."""
+    pos = _align(pos, 4)
+    (length,) = struct.unpack_from('<I', body, pos)
+    end = pos + 4 + length
+    if length == 0 or end > len(body):
+        raise ValueError('bad CDR string')
+    return bytes(body[pos + 4:end - 1]).decode('utf-8'), end
+
+
+def _layout(kind, body):
+    """
+    Return (frame_id, static_end, field offsets, end) of one little-endian CDR body.
+
+    Offsets are from the start of the body (after the 4-byte encapsulation header). Bytes
+    ``[8, static_end)`` hold the strings and sequence lengths that fix the layout; ``end``
+    is the least body length that holds every field.
+    """
+    frame_id, pos = _string(body, 8)
+    if kind == 'odometry':
+        _, pos = _string(body, pos)
+        base = _align(pos, 8)
+        twist = base + 7 * 8 + 36 * 8
+        offsets = [base + 8 * i for i in range(7)] + [twist + 8 * i for i in range(6)]
+        return frame_id, base, offsets, base + 2 * (36 * 8) + 13 * 8
+    if kind == 'rudder':
+        pos = _align(pos, 4)
+        (count,) = struct.unpack_from('<I', body, pos)
+        pos += 4
+        names = []
+        for _ in range(count):
+            name, pos = _string(body, pos)
+            names.append(name)
+        pos = _align(pos, 4)
+        (positions,) = struct.unpack_from('<I', body, pos)
+        base = _align(pos + 4, 8)
+        if RUDDER_JOINT not in names or names.index(RUDDER_JOINT) >= positions:
+            raise ValueError('no rudder position')
+        return frame_id, base, [base + 8 * names.index(RUDDER_JOINT)], base + 8 * positions
+    base = _align(pos, 8)
+    return frame_id, base, [base, base + 24], base + 48
+
+
+def _decode_vectorised(kind, msgtype, raws):
+    """Decode same-layout CDR messages at once; return None when they do not qualify."""
+    length = len(raws[0])
+    if any(len(raw) != length for raw in raws) or bytes(raws[0][:2]) != b'\x00\x01':
+        return None
+    body0 = memoryview(raws[0])[4:]
+    try:
+        frame_id, static_end, offsets, needed = _layout(kind, body0)
+    except (ValueError, struct.error, UnicodeDecodeError):
+        return None
+    if needed > len(body0):
+        return None
+    data = np.frombuffer(b''.join(raws), dtype=np.uint8).reshape(len(raws), length)
+    if not (np.array_equal(data[:, :4], np.broadcast_to(data[0, :4], (len(raws), 4)))
+            and np.array_equal(data[:, 12:4 + static_end],
+                               np.broadcast_to(data[0, 12:4 + static_end],
+                                               (len(raws), static_end - 8)))):
+        return None
+    columns = (4 + np.asarray(offsets)[:, None] + np.arange(8)).ravel()
+    values = np.ascontiguousarray(data[:, columns]).view('<f8').astype(float)
+    sec = np.ascontiguousarray(data[:, 4:8]).view('<i4')[:, 0].astype(np.int64)
+    nanosec = np.ascontiguousarray(data[:, 8:12]).view('<u4')[:, 0].astype(np.int64)
+    stamps = sec * 1_000_000_000 + nanosec
+    # Guard against a layout mistake: both ends must agree with full deserialization.
+    for index in {0, len(raws) - 1}:
+        msg = _TYPESTORE.deserialize_cdr(raws[index], msgtype)
+        if (stamp_ns(msg) != stamps[index]
+                or not np.array_equal(fields_from_message(kind, msg), values[index],
+                                      equal_nan=True)):
+            return None
+    return stamps, values, frame_id
+
+
+def _decode_per_message(kind, msgtype, raws):
+    values = np.empty((len(raws), len(FIELDS[kind])))
+    stamps = np.empty(len(raws), dtype=np.int64)
+    frame_id = ''
+    for index, raw in enumerate(raws):
+        msg = _TYPESTORE.deserialize_cdr(raw, msgtype)
+        if index == 0:
+            frame_id = msg.header.frame_id
+        stamps[index] = stamp_ns(msg)
+        values[index] = fields_from_message(kind, msg)
+    return stamps, values, frame_id
+
+
+def read_bag(path, required=REQUIRED_KINDS, topics=None, verify=True):
+    """
+    Read a rosbag2 bag with rosbags.
+
+    Parameters
+    ----------
+    path : str or Path
+        Bag directory (or its ``.mcap`` file).
+    required : iterable of str
+        Kinds that must be present; other kinds of
+        :data:`~ship_dmd_forecast.bagio.schema.TOPICS` are read when present.
+    topics : dict, optional
+        Topic name per kind, overriding the default names.
+    verify : bool
+        Check the storage file against the SHA-256 in the sidecar, when it has one.
+
+    Returns
+    -------
+    BagData
+        Stamps [ns], receive times [ns] and field arrays per kind, run metadata and bag info.
+
+    Raises
+    ------
+    ValueError
+        If the bag is missing, corrupt (including a storage file that does not match its
+        recorded SHA-256) or lacks a required topic, or a topic has the wrong type or
+        serialization format.
+
+    """
+    directory = _bag_dir(path)
+    information, metadata = _bag_metadata(directory, verify)
+    info = _info(information)
+    try:
+        with Reader(directory) as reader:
+            available = {c.topic: c.msgtype for c in reader.connections}
+            selected = _select(available, topics, required)
+            connections = {c.topic: c for c in reader.connections
+                           if c.topic in selected.values()}
+            raws = {name: [] for name in connections}
+            receive = {name: [] for name in connections}
+            for connection, timestamp, raw in reader.messages(list(connections.values())):
+                raws[connection.topic].append(raw)
+                receive[connection.topic].append(timestamp)
+    except ValueError:
+        raise
+    except Exception as error:  # rosbags and storage errors of a corrupt bag
+        raise ValueError(f'bag {directory} cannot be read: {type(error).__name__}: {error}') \
+            from None
+    result = {}
+    for kind, name in selected.items():
+        msgtype = TOPICS[kind][1]
+        if not raws[name]:
+            if kind in required:
+                raise ValueError(f'bag {directory}: required topic {name} has no messages')
+            continue
+        decoded = _decode_vectorised(kind, msgtype, raws[name])
+        decode = 'vectorised'
+        if decoded is None:
+            decode = 'per-message'
+            try:
+                decoded = _decode_per_message(kind, msgtype, raws[name])
+            except ValueError:
+                raise
+            except Exception as error:
+                raise ValueError(f'bag {directory}: topic {name} holds undecodable '
+                                 f'messages ({type(error).__name__}: {error})') from None
+        stamps, values, frame_id = decoded
+        result[kind] = TopicData(kind=kind, topic=name, msgtype=msgtype, fields=FIELDS[kind],
+                                 stamps_ns=stamps,
+                                 receive_ns=np.asarray(receive[name], dtype=np.int64),
+                                 values=values, frame_id=frame_id, decode=decode)
+    return BagData(path=directory, topics=result, metadata=metadata, info=info)
+
+
+def _mcap_file(directory, information):
+    files = information.get('relative_file_paths') or []
+    if len(files) != 1 or not str(files[0]).endswith('.mcap'):
+        raise ValueError(f'bag {directory}: expected one .mcap storage file, got {files}')
+    mcap_path = directory / Path(files[0]).name
+    if not mcap_path.is_file():
+        raise ValueError(f'bag {directory}: storage file {mcap_path.name} is missing')
+    return mcap_path
+
+
+def read_bag_mcap(path, required=REQUIRED_KINDS, topics=None, verify=True):
+    """
+    Read a bag with the ``mcap`` library and the ``mcap_ros2`` decoder.
+
+    Independent of rosbags; same parameters, result and errors as :func:`read_bag`, with
+    ``info`` taken from the rosbag2 metadata record inside the MCAP file and
+    ``info['chunk_compression']`` the set of chunk compressions.
+
+    Parameters
+    ----------
+    path : str or Path
+        Bag directory (or its ``.mcap`` file).
+    required : iterable of str
+        Kinds that must be present.
+    topics : dict, optional
+        Topic name per kind, overriding the default names.
+    verify : bool
+        Check the storage file against the SHA-256 in the sidecar, when it has one.
+
+    Returns
+    -------
+    BagData
+        Stamps [ns], receive times [ns] and field arrays per kind, run metadata and bag info.
+
+    Raises
+    ------
+    ValueError
+        If the bag is missing, corrupt or lacks a required topic.
+
+    """
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    directory = _bag_dir(path)
+    information, metadata = _bag_metadata(directory, verify)
+    mcap_path = _mcap_file(directory, information)
+    try:
+        with open(mcap_path, 'rb') as stream:
+            reader = make_reader(stream, validate_crcs=True,
+                                 decoder_factories=[DecoderFactory()])
+            summary = reader.get_summary()
+            if summary is None:
+                raise ValueError(f'bag {directory}: MCAP file has no summary section')
+            embedded = {}
+            for record in reader.iter_metadata():
+                if record.name == 'rosbag2':
+                    embedded = yaml.safe_load(record.metadata['serialized_metadata'])
+            info = _info(embedded)
+            info['chunk_compression'] = sorted({c.compression
+                                                for c in summary.chunk_indexes})
+            info['profile'] = reader.get_header().profile
+            channels = summary.channels
+            available = {c.topic: summary.schemas[c.schema_id].name for c in channels.values()}
+            encodings = {c.topic: c.message_encoding for c in channels.values()}
+            selected = _select(available, topics, required)
+            for name in selected.values():
+                if encodings[name] != 'cdr':
+                    raise ValueError(f'topic {name} is encoded as {encodings[name]}, not cdr')
+            kinds = {name: kind for kind, name in selected.items()}
+            rows = {name: [] for name in kinds}
+            stamps = {name: [] for name in kinds}
+            receive = {name: [] for name in kinds}
+            frames = {}
+            for _, channel, message, decoded in reader.iter_decoded_messages(
+                    topics=list(kinds), log_time_order=False):
+                name = channel.topic
+                rows[name].append(fields_from_message(kinds[name], decoded))
+                stamps[name].append(stamp_ns(decoded))
+                receive[name].append(message.log_time)
+                frames.setdefault(name, decoded.header.frame_id)
+    except ValueError:
+        raise
+    except Exception as error:  # mcap, decompression and decoding errors of a corrupt bag
+        raise ValueError(f'bag {directory} cannot be read: {type(error).__name__}: {error}') \
+            from None
+    result = {}
+    for kind, name in selected.items():
+        if not rows[name]:
+            if kind in required:
+                raise ValueError(f'bag {directory}: required topic {name} has no messages')
+            continue
+        result[kind] = TopicData(kind=kind, topic=name, msgtype=TOPICS[kind][1],
+                                 fields=FIELDS[kind],
+                                 stamps_ns=np.asarray(stamps[name], dtype=np.int64),
+                                 receive_ns=np.asarray(receive[name], dtype=np.int64),
+                                 values=np.vstack(rows[name]), frame_id=frames[name],
+                                 decode='mcap_ros2')
+    return BagData(path=directory, topics=result, metadata=metadata, info=info)
