@@ -5,7 +5,7 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 ISOLATE := scripts/isolated.sh
 
-.PHONY: venv build demo test lint bags bench bench-node bench-study clean
+.PHONY: venv build demo test lint bags figures bench bench-node bench-study clean
 
 $(VENV)/.installed: requirements.txt requirements-dev.txt setup.py
 	test -x $(PY) || $(PYTHON_BASE) -m venv $(VENV)
@@ -33,6 +33,9 @@ lint: venv
 
 bags: venv
 	$(PY) -m ship_dmd_forecast.bagio.make_bags --out bags
+
+figures: venv
+	$(PY) -m ship_dmd_forecast.bagio.overview --bags bags --out docs/data
 
 bench: venv
 	$(PY) bench/bench_admd.py
