@@ -8,7 +8,7 @@ import pytest
 @pytest.mark.flake8
 @pytest.mark.linter
 def test_flake8():
-    rc, errors = main_with_errors(argv=['ship_dmd_forecast', 'test', 'bench', 'examples', 'scripts',
-                                        'setup.py'])
+    paths = ['ship_dmd_forecast', 'test', 'bench', 'examples', 'scripts', 'setup.py']
+    rc, errors = main_with_errors(argv=paths)
     assert rc == 0, 'Found %d code style errors / warnings:\n' % len(errors) + \
         '\n'.join(errors)
