@@ -112,6 +112,11 @@ def main():
                   f'{batch * 1e6:>9.0f} {theirs_median * 1e6:>9.0f} '
                   f'{theirs_median / ours_median:>6.1f} {diff:>12.1e}', flush=True)
     if args.profile:
+        # LAPACK floor: the eigendecomposition alone of the (8, 2, 2), n = 7 operator (28 x 28)
+        operators = np.random.default_rng(0).standard_normal((200, 28, 28))
+        eig_times, _ = time_calls(np.linalg.eig, operators)
+        print(f'np.linalg.eig of a 28 x 28 matrix alone: '
+              f'{statistics.median(eig_times) * 1e6:.0f} us (median)')
         windows = windows_of(ship_like_series(6000, 7, 7), 8, 2, 2, 400, 1)
         call = admd_call(2, 2)
         profiler = cProfile.Profile()
