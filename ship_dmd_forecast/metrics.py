@@ -13,6 +13,9 @@ series is constant (the coefficient is undefined). AAM is always defined.
 """
 import numpy as np
 
+#: Relative spread below which a series counts as constant (rounding of a constant).
+CONSTANT_TOLERANCE = 1e-12
+
 
 def _pair(forecast, truth):
     x = np.asarray(forecast, dtype=float)
@@ -62,16 +65,27 @@ def pearson_r(forecast, truth):
     Returns
     -------
     ndarray, shape (..., n)
-        R in [-1, 1] (1 is perfect); NaN where either series is constant.
+        R in [-1, 1] (1 is perfect); NaN where either series is constant (spread at most
+    1e-12 of its magnitude, so a rescaled constant counts as constant).
 
     """
     x, y = _pair(forecast, truth)
-    dx = x - x.mean(axis=-2, keepdims=True)
-    dy = y - y.mean(axis=-2, keepdims=True)
-    denominator = np.sqrt(np.sum(dx ** 2, axis=-2) * np.sum(dy ** 2, axis=-2))
+    mean_x = x.mean(axis=-2, keepdims=True)
+    mean_y = y.mean(axis=-2, keepdims=True)
+    dx = x - mean_x
+    dy = y - mean_y
+    sxx = np.sum(dx ** 2, axis=-2)
+    syy = np.sum(dy ** 2, axis=-2)
     with np.errstate(divide='ignore', invalid='ignore'):
-        r = np.sum(dx * dy, axis=-2) / denominator
-    return np.where(denominator > 0, np.clip(r, -1.0, 1.0), np.nan)
+        r = np.sum(dx * dy, axis=-2) / np.sqrt(sxx * syy)
+    return np.where(_varies(sxx, mean_x, x.shape[-2]) & _varies(syy, mean_y, y.shape[-2]),
+                    np.clip(r, -1.0, 1.0), np.nan)
+
+
+def _varies(sum_squares, mean, count):
+    """Return where a series' spread exceeds rounding (1e-12 of its magnitude)."""
+    spread = np.sqrt(sum_squares / count)
+    return spread > CONSTANT_TOLERANCE * np.maximum(np.abs(mean[..., 0, :]), spread)
 
 
 def aam(forecast, truth):

@@ -70,6 +70,15 @@ def test_constant_truth_conventions():
     assert np.all(np.isfinite(aam(forecast, truth)))
 
 
+def test_rescaled_constant_forecast_has_undefined_r():
+    truth = np.random.default_rng(2).standard_normal((30, 1))
+    # a constant of 270 carrying spread at the level of its rounding (1e-15 relative)
+    constant = 270.0 + 270.0 * 1e-15 * np.sin(np.arange(30.0))[:, None]
+    assert np.ptp(constant) > 0
+    assert np.isnan(pearson_r(constant, truth)[0])
+    assert np.isfinite(pearson_r(truth + 1e-9, truth)[0])
+
+
 def test_shape_errors():
     with pytest.raises(ValueError, match='differs'):
         nrmse(np.zeros((5, 2)), np.zeros((5, 3)))

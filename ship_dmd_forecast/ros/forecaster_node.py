@@ -51,7 +51,6 @@ reported as stale.
 """
 import array
 import math
-import os
 import sys
 import time
 
@@ -72,6 +71,7 @@ from sensor_msgs.msg import JointState
 from ship_dmd_forecast.admd import ADMD
 from ship_dmd_forecast.augmentation import history_length
 from ship_dmd_forecast.bagio.schema import fields_from_message, stamp_ns, TOPICS
+from ship_dmd_forecast.blas import limit_blas_threads
 from ship_dmd_forecast.grid import EncounterPeriodEstimator, ForecastSkill, GridResampler
 from ship_dmd_forecast.variables import REGISTRY, resolve
 from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension
@@ -835,54 +835,6 @@ class ForecasterNode(Node):
         except Exception as error:  # diagnostics must not stop the node
             self.internal_errors += 1
             self._events.warn('internal', f'diagnostics failed: {type(error).__name__}: {error}')
-
-
-def limit_blas_threads(threads):
-    """
-    Limit the BLAS thread pools of this process to ``threads`` threads.
-
-    The fits multiply matrices of at most a few hundred rows, where one BLAS thread is
-    faster than several; a multithreaded OpenBLAS on a loaded two-core machine made single
-    fits up to 70 times slower than with one thread. Environment variables
-    (``OPENBLAS_NUM_THREADS``, ``OMP_NUM_THREADS``) set by the user take precedence.
-
-    Parameters
-    ----------
-    threads : int
-        Threads per BLAS pool; 0 leaves the libraries' defaults.
-
-    Returns
-    -------
-    str
-        How the limit was applied.
-
-    """
-    if threads <= 0:
-        return 'library default'
-    if any(v in os.environ for v in ('OPENBLAS_NUM_THREADS', 'OMP_NUM_THREADS')):
-        return 'environment'
-    import scipy.linalg  # noqa: F401  (load scipy's own BLAS before limiting it)
-    try:
-        from threadpoolctl import threadpool_limits
-    except ImportError:
-        pass
-    else:
-        threadpool_limits(limits=threads, user_api='blas')
-        return 'threadpoolctl'
-    import ctypes
-    import re
-    with open('/proc/self/maps', encoding='utf-8') as maps:
-        libraries = sorted(set(re.findall(r'(/\S*openblas\S*\.so\S*)', maps.read())))
-    applied = []
-    for path in libraries:
-        library = ctypes.CDLL(path)
-        for symbol in ('scipy_openblas_set_num_threads64_', 'scipy_openblas_set_num_threads',
-                       'openblas_set_num_threads64_', 'openblas_set_num_threads'):
-            if hasattr(library, symbol):
-                getattr(library, symbol)(int(threads))
-                applied.append(path)
-                break
-    return f'openblas ({len(applied)} libraries)' if applied else 'not applied'
 
 
 def _make_executor(kind):

@@ -1,0 +1,364 @@
+# Copyright 2026 ship_dmd_forecast contributors
+# SPDX-License-Identifier: Apache-2.0
+"""
+``evaluate``: the paper's statistical assessment of ADMD on one or several bags.
+
+Usage::
+
+    evaluate BAG [BAG ...] --config config/5415m.yaml --out results/5415m
+        [--niw 1 2 4 8] [--now 1 2 4] [--nde 0 1 2 3 4] [--nts 0 2 4 8 16]
+        [--samples 1001] [--seed 0] [--workers 2] [--scheduler tcp://host:port]
+
+(``ros2 run ship_dmd_forecast evaluate ...`` after ``colcon build``.) Bags are read and
+resampled with :func:`ship_dmd_forecast.grid.resample_bag`, the code the forecaster node
+uses. The output folder receives
+
+* ``study.csv``: the tidy table, one row per window and setup
+  (:func:`ship_dmd_forecast.evaluation.study.write_table`);
+* ``summary.json``: medians, quartiles, best setups per NIW/NOW, baselines and the
+  improvement of the best ADMD, metric consistency, modal analysis;
+* ``provenance.json``: bags (paths, SHA-256, run metadata), seed, design, versions;
+* ``figures/``: the paper's six figure families per bag, and ``report.md``.
+
+Exit status: 0 on success, 2 on bad input (unreadable or corrupt bag, missing topics, a
+record too short for the requested windows, bad options), with a one-line message.
+"""
+import argparse
+import datetime
+import hashlib
+import json
+import os
+import pathlib
+import platform
+import subprocess
+import sys
+
+import numpy as np
+
+from . import study
+
+#: Parameters of the node's file that the study uses.
+_CONFIG_KEYS = ('variables', 'samples_per_wave', 'encounter_period', 'te_variable',
+                'stabilize', 'max_gap_s', 'niw', 'nde', 'nts', 'now')
+
+
+def read_config(path):
+    """
+    Read the study's parameters from a ROS parameter file of the forecaster node.
+
+    Parameters
+    ----------
+    path : str or path-like
+        YAML file ``<node>: ros__parameters: {...}`` (``config/5415m.yaml``,
+        ``config/kcs.yaml``); the ``forecaster`` node is preferred, else ``/**``, else the
+        only node.
+
+    Returns
+    -------
+    dict
+        The keys of :data:`_CONFIG_KEYS` that are present; ``encounter_period`` 0 becomes
+        ``None`` (taken from the bag's metadata or estimated, see ``resample_bag``).
+
+    Raises
+    ------
+    ValueError
+        If the file is missing, is not YAML, or has no ``variables`` list.
+
+    """
+    import yaml
+    path = pathlib.Path(path)
+    try:
+        document = yaml.safe_load(path.read_text(encoding='utf-8'))
+    except OSError as error:
+        raise ValueError(f'cannot read config {path}: {error}') from None
+    except yaml.YAMLError as error:
+        raise ValueError(f'config {path} is not valid YAML: {error}') from None
+    if not isinstance(document, dict):
+        raise ValueError(f'config {path}: expected a mapping of node names')
+    nodes = {name: body['ros__parameters'] for name, body in document.items()
+             if isinstance(body, dict) and isinstance(body.get('ros__parameters'), dict)}
+    if not nodes:
+        raise ValueError(f'config {path}: no "<node>: ros__parameters:" section')
+    for name in ('forecaster', '/**'):
+        if name in nodes:
+            parameters = nodes[name]
+            break
+    else:
+        if len(nodes) > 1:
+            raise ValueError(f'config {path}: several nodes {sorted(nodes)}; expected one '
+                             f'named "forecaster"')
+        parameters = next(iter(nodes.values()))
+    config = {key: parameters[key] for key in _CONFIG_KEYS if key in parameters}
+    variables = config.get('variables')
+    if not isinstance(variables, list) or not variables or \
+            not all(isinstance(v, str) for v in variables):
+        raise ValueError(f'config {path}: "variables" must be a non-empty list of names')
+    if not config.get('encounter_period'):
+        config['encounter_period'] = None
+    return config
+
+
+def _sha256(path):
+    digest = hashlib.sha256()
+    with open(path, 'rb') as stream:
+        for block in iter(lambda: stream.read(1 << 20), b''):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def _sidecar(directory):
+    """Return the bag's sidecar JSON run metadata (``*.json`` beside the bag), or {}."""
+    for candidate in sorted(directory.glob('*.json')):
+        try:
+            data = json.loads(candidate.read_text(encoding='utf-8'))
+        except (OSError, ValueError):
+            continue
+        if isinstance(data, dict):
+            return {'file': candidate.name, 'run': data.get('run'), 'case': data.get('case'),
+                    'noise': data.get('noise')}
+    return {}
+
+
+def load_bag(path, config, samples_per_wave=None):
+    """
+    Read a bag onto the DMD grid and return a :class:`study.Series`.
+
+    Parameters
+    ----------
+    path : str or path-like
+        rosbag2 directory (or its ``.mcap`` file).
+    config : dict
+        Output of :func:`read_config`.
+    samples_per_wave : int, optional
+        Overrides the configuration's value (default 32).
+
+    Returns
+    -------
+    study.Series
+        The longest reset-free segment of the grid, with provenance.
+
+    Raises
+    ------
+    ValueError
+        If the bag does not exist, cannot be read (corrupt), lacks the configured topics,
+        or yields no grid samples.
+
+    """
+    from ..grid import resample_bag
+    path = pathlib.Path(path)
+    if not path.exists():
+        raise ValueError(f'bag not found: {path}')
+    spw = int(samples_per_wave or config.get('samples_per_wave') or
+              study.DEFAULT_SAMPLES_PER_WAVE)
+    kwargs = {}
+    if config.get('max_gap_s'):
+        kwargs['max_gap_s'] = float(config['max_gap_s'])
+    if config.get('te_variable'):
+        kwargs['te_variable'] = config['te_variable']
+    try:
+        grid = resample_bag(path, config['variables'], samples_per_wave=spw,
+                            encounter_period_s=config.get('encounter_period'), **kwargs)
+    except ValueError as error:
+        raise ValueError(f'bag {path}: {error}') from None
+    except Exception as error:      # decoding libraries raise many types on corrupt data
+        raise ValueError(f'bag {path} cannot be read (corrupt or not a rosbag2 MCAP bag): '
+                         f'{type(error).__name__}: {error}') from None
+    values = np.asarray(grid.values, dtype=float)
+    if values.shape[0] == 0:
+        raise ValueError(f'bag {path}: no grid samples (topics without overlapping data)')
+    segment = np.asarray(getattr(grid, 'segment', np.zeros(len(values), dtype=int)))
+    keep = np.ones(len(values), dtype=bool)
+    if segment.size and np.unique(segment).size > 1:   # windows must not straddle a reset
+        labels, counts = np.unique(segment, return_counts=True)
+        keep = segment == labels[np.argmax(counts)]
+    directory = path if path.is_dir() else path.parent
+    mcaps = sorted(directory.glob('*.mcap'))
+    source = {
+        'bag': str(path.resolve()),
+        'storage': [{'file': f.name, 'bytes': f.stat().st_size, 'sha256': _sha256(f)}
+                    for f in mcaps],
+        'sidecar': _sidecar(directory),
+        'grid_samples_total': int(values.shape[0]),
+        'grid_samples_used': int(keep.sum()),
+        'rejected': dict(getattr(grid, 'rejected', {}) or {}),
+        'resets': dict(getattr(grid, 'resets', {}) or {}),
+    }
+    te = grid.encounter_period if getattr(grid, 'encounter_period', None) else grid.dt * spw
+    return study.Series(label=directory.name, values=values[keep], names=tuple(grid.names),
+                        dt=float(grid.dt), encounter_period=float(te),
+                        time=np.asarray(grid.time, dtype=float)[keep], source=source)
+
+
+def _versions():
+    import scipy
+    versions = {'python': platform.python_version(), 'numpy': np.__version__,
+                'scipy': scipy.__version__, 'platform': platform.platform()}
+    try:
+        from importlib.metadata import version
+        versions['ship_dmd_forecast'] = version('ship_dmd_forecast')
+    except Exception:      # not installed as a distribution (running from the tree)
+        versions['ship_dmd_forecast'] = None
+    root = pathlib.Path(__file__).resolve().parents[2]
+    try:
+        commit = subprocess.run(['git', '-C', str(root), 'rev-parse', 'HEAD'],
+                                capture_output=True, text=True, timeout=5)
+        dirty = subprocess.run(['git', '-C', str(root), 'status', '--porcelain'],
+                               capture_output=True, text=True, timeout=5)
+        if commit.returncode == 0:
+            versions['git_commit'] = commit.stdout.strip()
+            versions['git_dirty'] = bool(dirty.stdout.strip())
+    except (OSError, subprocess.SubprocessError):
+        pass
+    return versions
+
+
+def _parser():
+    parser = argparse.ArgumentParser(
+        prog='evaluate',
+        description='Full-factorial statistical assessment of ADMD forecasts on rosbag2 '
+                    'MCAP bags (Serani et al., sections 4-5).')
+    parser.add_argument('bags', nargs='+', help='rosbag2 directories; several bags give one '
+                                                'combined table')
+    parser.add_argument('--config', required=True,
+                        help='ROS parameter file of the case (config/5415m.yaml, '
+                             'config/kcs.yaml): variables, samples per wave, encounter '
+                             'period')
+    parser.add_argument('--out', required=True, help='output folder (created)')
+    parser.add_argument('--niw', type=int, nargs='+', default=list(study.DEFAULT_NIW),
+                        help='input waves (default 1 2 4 8)')
+    parser.add_argument('--now', type=int, nargs='+', default=list(study.DEFAULT_NOW),
+                        help='output waves (default 1 2 4)')
+    parser.add_argument('--nde', type=int, nargs='+', default=list(study.DEFAULT_NDE),
+                        help='time derivatives (default 0 1 2 3 4)')
+    parser.add_argument('--nts', type=int, nargs='+', default=list(study.DEFAULT_NTS),
+                        help='time shifts (default 0 2 4 8 16)')
+    parser.add_argument('--samples', type=int, default=study.DEFAULT_SAMPLES,
+                        help='random windows per bag (default 1001)')
+    parser.add_argument('--seed', type=int, default=0, help='seed of the window draw')
+    parser.add_argument('--workers', type=int, default=None,
+                        help='local processes (default: the CPU count; 1 = in-process)')
+    parser.add_argument('--scheduler', default=None,
+                        help='Dask scheduler address tcp://host:port (needs the '
+                             '"distributed" extra); overrides --workers')
+    parser.add_argument('--hankel-shifts', type=int, default=study.DEFAULT_HANKEL_SHIFTS,
+                        help='shifts q of the pure-delay DMD baseline (default 16)')
+    parser.add_argument('--modal-waves', type=int, default=8,
+                        help='waves per modal-analysis window (default 8)')
+    parser.add_argument('--no-modal', action='store_true', help='skip the modal analysis')
+    parser.add_argument('--no-figures', action='store_true',
+                        help='skip figures and report.md (no matplotlib needed)')
+    parser.add_argument('--progress', dest='progress', action='store_true', default=None,
+                        help='force the progress bar (default: only on a terminal)')
+    parser.add_argument('--no-progress', dest='progress', action='store_false')
+    return parser
+
+
+def main(argv=None):
+    """Run the ``evaluate`` command; return the exit status."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if '--ros-args' in argv:            # tolerate ``ros2 run`` remappings
+        argv = argv[:argv.index('--ros-args')]
+    args = _parser().parse_args(argv)
+    try:
+        return _run(args, argv)
+    except ValueError as error:
+        print(f'evaluate: error: {error}', file=sys.stderr)
+        return 2
+
+
+def _run(args, argv):
+    started = datetime.datetime.now(datetime.timezone.utc)
+    config = read_config(args.config)
+    spw = int(config.get('samples_per_wave') or study.DEFAULT_SAMPLES_PER_WAVE)
+    design = study.StudyDesign(niw=args.niw, now=args.now, nde=args.nde, nts=args.nts,
+                               samples=args.samples, seed=args.seed, samples_per_wave=spw,
+                               hankel_shifts=args.hankel_shifts,
+                               stabilize=bool(config.get('stabilize', True)))
+    if args.workers is not None and args.workers < 1:
+        raise ValueError(f'--workers must be >= 1, got {args.workers}')
+    labels = [pathlib.Path(bag).resolve() for bag in args.bags]
+    if len(set(labels)) != len(labels):
+        raise ValueError('a bag is given twice')
+    series = [load_bag(bag, config, spw) for bag in args.bags]
+    names = [s.label for s in series]
+    if len(set(names)) != len(names):
+        raise ValueError(f'bags must have distinct folder names, got {names}')
+    workers = args.workers if args.workers is not None else (os.cpu_count() or 1)
+    result = study.run_study(series, design, workers=workers, scheduler=args.scheduler,
+                             progress=args.progress, modal=not args.no_modal,
+                             modal_waves=args.modal_waves)
+    out = pathlib.Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    rows = study.write_table(result, out / 'study.csv')
+    summary = study.summarize(result)
+    summary['configured_setup'] = _configured_setup(summary, config)
+    (out / 'summary.json').write_text(json.dumps(summary, indent=1, default=_json) + '\n',
+                                      encoding='utf-8')
+    provenance = {
+        'command': ['evaluate'] + argv,
+        'started_utc': started.isoformat(timespec='seconds'),
+        'runtime_s': result.runtime_s,
+        'config': {'file': str(pathlib.Path(args.config).resolve()), 'parameters': config},
+        'design': design.as_dict(),
+        'bags': [dict(s.source, label=s.label, dt_s=s.dt, encounter_period_s=s.encounter_period,
+                      variables=list(s.names)) for s in series],
+        'versions': _versions(),
+        'workers': result.workers,
+        'scheduler': result.scheduler,
+        'table_rows': rows,
+    }
+    (out / 'provenance.json').write_text(json.dumps(provenance, indent=1, default=_json) + '\n',
+                                         encoding='utf-8')
+    if not args.no_figures:
+        from .figures import write_figures, write_report
+        figures = write_figures(result, summary, out / 'figures')
+        write_report(result, summary, provenance, figures, out)
+    print(_headline_text(summary, result))
+    print(f'wrote {out}/study.csv ({rows} rows), summary.json, provenance.json'
+          + ('' if args.no_figures else ', figures/, report.md'))
+    return 0
+
+
+def _configured_setup(summary, config):
+    """Return the configured setup with its median NRMSE per bag and NOW (if in the design)."""
+    setup = {key: config.get(key) for key in ('niw', 'nde', 'nts', 'now')}
+    scores = {}
+    for label, bag in summary['bags'].items():
+        scores[label] = {cell['now']: cell['nrmse']['median'] for cell in bag['cells']
+                         if cell['method'] == study.DMD and
+                         (cell['niw'], cell['nde'], cell['nts']) ==
+                         (setup['niw'], setup['nde'], setup['nts'])}
+    setup['median_nrmse_by_bag_and_now'] = scores
+    return setup
+
+
+def _json(value):
+    if isinstance(value, (np.integer,)):
+        return int(value)
+    if isinstance(value, (np.floating,)):
+        return float(value)
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    return str(value)
+
+
+def _headline_text(summary, result):
+    lines = [f'study: {len(result.bags)} bag(s), {result.design.samples} windows, '
+             f'{result.runtime_s:.1f} s ({result.scheduler})']
+    for label, bag in summary['bags'].items():
+        rows = bag['headline_held_out'] or bag['headline_in_sample']
+        for row in rows:
+            parts = [f'{label} NOW={row["now"]}: median NRMSE']
+            for family in ('persistence', 'dmd', 'hankel', 'best_admd'):
+                if family in row:
+                    entry = row[family]
+                    parts.append(f'{family} {entry["nrmse"]["median"]:.3f}'
+                                 + ('' if family == 'persistence' else
+                                    f' (NIW {entry["niw"]}, NDE {entry["nde"]}, '
+                                    f'NTS {entry["nts"]})'))
+            lines.append('; '.join(parts))
+    return '\n'.join(lines)
+
+
+if __name__ == '__main__':
+    sys.exit(main())
