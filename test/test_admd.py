@@ -82,7 +82,7 @@ def test_growing_mode_is_bounded_by_stabilisation():
 
 @pytest.mark.parametrize('nts', [0, 2, 4, 8])
 def test_equals_pydmd_hankel_dmd_on_noisy_data(nts):
-    pydmd = pytest.importorskip('pydmd')
+    import pydmd
     rng = np.random.default_rng(nts)
     window = _ship_like(rng, 32 * 4 + nts, n=5)
     dt = 0.5

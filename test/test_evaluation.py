@@ -185,7 +185,7 @@ def test_identical_for_seed_and_independent_of_workers(series, result):
 
 
 def test_dask_local_cluster_gives_identical_results(series, result):
-    distributed = pytest.importorskip('dask.distributed')
+    from dask import distributed
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                                   host='127.0.0.1', dashboard_address=None,
                                   protocol='tcp') as cluster, \
@@ -200,7 +200,6 @@ def test_dask_local_cluster_gives_identical_results(series, result):
 
 
 def test_unreachable_scheduler_is_a_clear_error(series, monkeypatch):
-    pytest.importorskip('dask.distributed')
     from ship_dmd_forecast.evaluation import distributed
     monkeypatch.setattr(distributed, 'CONNECT_TIMEOUT_S', 1.0)
     with pytest.raises(ValueError, match='cannot connect to the Dask scheduler'):

@@ -244,8 +244,6 @@ def test_forecasts_equal_the_offline_core(ros_context, synthetic_bag):
 def test_forecasts_equal_the_offline_core_on_the_committed_bags(ros_context, bag, params):
     """Forecasts equal the offline core on the committed bags, with the shipped configs."""
     import yaml
-    if not (BAGS / bag).is_dir():
-        pytest.skip(f'bags/{bag} not built')
     config = yaml.safe_load((CONFIG / params).read_text())['forecaster']['ros__parameters']
     node = make_node(**config)
     try:

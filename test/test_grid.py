@@ -295,7 +295,6 @@ def test_skill_is_nrmse_per_horizon_of_earlier_forecasts():
     assert skill.dropped == 1
 
 
-@pytest.mark.skipif(not (BAGS / '5415m_short').is_dir(), reason='bags/5415m_short not built')
 def test_resample_bag_on_the_committed_bag():
     """Resample bag on the committed bag."""
     from ship_dmd_forecast.bagio.reader import read_bag

@@ -36,8 +36,8 @@ def ros2_run(executable, *args):
     try:
         prefix = Path(get_package_prefix(PACKAGE))
     except PackageNotFoundError:
-        pytest.skip(f'{PACKAGE} is not in the ament index: run `make build` and the tests '
-                    'under scripts/isolated.sh')
+        pytest.fail(f'{PACKAGE} is not in the ament index: run `make build` and the tests '
+                    'under scripts/isolated.sh (make test does both)')
     path = prefix / 'lib' / PACKAGE / executable
     assert os.access(path, os.X_OK), f'{path} is not an executable'
     return [str(path), *args]
@@ -99,7 +99,6 @@ def ros_context():
     rclpy.shutdown()
 
 
-@pytest.mark.skipif(not BAG.is_dir(), reason='bags/kcs_short not built')
 def test_forecasts_arrive_at_the_wave_rate_with_layout_and_timing(ros_context, tmp_path):
     """Forecasts arrive at the wave rate with layout and timing."""
     rate, duration = 3.0, 36.0
@@ -191,7 +190,6 @@ def test_forecasts_arrive_at_the_wave_rate_with_layout_and_timing(ros_context, t
     assert [m.header.stamp for m in recorded] == [m.header.stamp for m in trajectories]
 
 
-@pytest.mark.skipif(not BAG.is_dir(), reason='bags/kcs_short not built')
 def test_sigterm_stops_looping_replay_and_forecaster_cleanly(tmp_path):
     """Sigterm stops looping replay and forecaster cleanly."""
     forecaster = ros2_run('forecaster', '--ros-args', '--params-file', share('config', 'kcs.yaml'),
