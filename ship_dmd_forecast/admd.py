@@ -127,6 +127,30 @@ def _validated(snapshots, dt, history, batch):
     return x
 
 
+def _is_constant(mean, scale):
+    """Where a channel of training mean ``mean`` and deviation ``scale`` counts as constant."""
+    return (scale <= CONSTANT_CHANNEL_TOLERANCE * np.abs(mean)) | (scale == 0)
+
+
+def constant_channels(training):
+    """
+    Return which channels ADMD treats as constant (kept at scale 1, forecast as constant).
+
+    Parameters
+    ----------
+    training : array_like, shape (..., m, n)
+        Training snapshots of one or more windows.
+
+    Returns
+    -------
+    ndarray of bool, shape (..., n)
+        True where the deviation is zero or below 1e-12 of the mean's magnitude.
+
+    """
+    x = np.asarray(training, dtype=float)
+    return _is_constant(x.mean(axis=-2), x.std(axis=-2))
+
+
 def _standardise(x, history, standardize=True):
     """Centre and scale ``x`` (B, T, n) with its training-window mean and deviation."""
     if not standardize:
@@ -135,8 +159,7 @@ def _standardise(x, history, standardize=True):
     mean = x[:, history:].mean(axis=1, keepdims=True)
     centred = x - mean
     scale = np.sqrt(np.mean(centred[:, history:] ** 2, axis=1, keepdims=True))
-    constant = scale <= CONSTANT_CHANNEL_TOLERANCE * np.abs(mean)
-    scale = np.where(constant | (scale == 0), 1.0, scale)
+    scale = np.where(_is_constant(mean, scale), 1.0, scale)
     return centred / scale, mean, scale
 
 

@@ -55,7 +55,7 @@ from typing import NamedTuple
 import numpy as np
 from scipy import stats
 
-from ..admd import ADMD, forecast_windows
+from ..admd import ADMD, constant_channels, forecast_windows
 from ..augmentation import history_length
 from ..blas import limit_blas_threads
 from ..metrics import all_metrics
@@ -581,13 +581,6 @@ def fit_key(niw, nde, nts, n, samples_per_wave=DEFAULT_SAMPLES_PER_WAVE):
     return ('cell', niw, nde, nts)
 
 
-def _constant_channel(windows):
-    """Windows (B, T, n) in which a channel is constant (the core's constant-channel rule)."""
-    mean = windows.mean(axis=1)
-    scale = windows.std(axis=1)
-    return np.any(scale <= 1e-12 * np.abs(mean), axis=1) | np.any(scale == 0, axis=1)
-
-
 def plan_tasks(design, payloads, share_equivalent=True):
     """
     All tasks of a design, most expensive first (the order never affects results).
@@ -626,7 +619,7 @@ def plan_tasks(design, payloads, share_equivalent=True):
                 groups.setdefault(key, []).append((nde, nts))
             origins = payload['origins']
             training = payload['values'][_window_indices(origins, spw * niw)]
-            degenerate = _constant_channel(training)
+            degenerate = constant_channels(training).any(axis=-1)
             for start in range(0, design.samples, CHUNK_WINDOWS):
                 stop = min(start + CHUNK_WINDOWS, design.samples)
                 split = degenerate[start:stop].any()
