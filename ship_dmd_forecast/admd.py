@@ -271,9 +271,19 @@ def _fit(x, dt, nde, nts, stabilize, delay_equivalent, standardize):
     state, is_delay = _state(xs, dt, nde, nts, delay_equivalent)
     eigenvalues, amplitudes, modes, rank = _regress(state, n, stabilize)
     if is_delay and np.any(rank < state.shape[-1]):
-        # The identity needs a full-row-rank delay matrix: degenerate data, fit exactly.
-        state, _ = _state(xs, dt, nde, nts, delay_equivalent=False)
-        eigenvalues, amplitudes, modes, rank = _regress(state, n, stabilize)
+        # The identity needs a full-row-rank delay matrix: fit the degenerate windows (only)
+        # with the paper's matrix, zero-padding everyone to its size.
+        redo = np.flatnonzero(rank < state.shape[-1])
+        paper_state, _ = _state(xs[redo], dt, nde, nts, delay_equivalent=False)
+        size = paper_state.shape[-1]
+        grow = size - state.shape[-1]
+        eigenvalues = np.pad(eigenvalues, ((0, 0), (0, grow)))
+        amplitudes = np.pad(amplitudes, ((0, 0), (0, grow)))
+        modes = np.pad(modes, ((0, 0), (0, grow), (0, grow)))
+        state = np.pad(state, ((0, 0), (0, 0), (0, grow)))
+        eigenvalues[redo], amplitudes[redo], modes[redo], rank[redo] = _regress(
+            paper_state, n, stabilize)
+        state[redo] = paper_state
     return _Fit(mean=mean, scale=scale, eigenvalues=eigenvalues, amplitudes=amplitudes,
                 physical_modes=modes[:, :n], rank=rank, modes=modes, state=state)
 
