@@ -42,6 +42,7 @@ from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, W
 from rosbags.typesys import get_typestore, Stores
 from scipy.interpolate import CubicSpline
 from ship_dmd_forecast.bagio.schema import FIELDS, RUDDER_JOINT, TOPICS
+from ship_dmd_forecast.variables import euler_from_quaternion
 
 #: Header and receive stamps are simulated time plus this offset [ns].
 STAMP_EPOCH_NS = 0
@@ -163,12 +164,7 @@ def quaternion_to_euler(quat):
 
     """
     quat = np.asarray(quat, dtype=float)
-    quat = quat / np.linalg.norm(quat, axis=-1, keepdims=True)
-    x, y, z, w = quat[..., 0], quat[..., 1], quat[..., 2], quat[..., 3]
-    roll = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
-    pitch = np.arcsin(np.clip(2 * (w * y - z * x), -1.0, 1.0))
-    yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-    return np.stack((roll, pitch, yaw), axis=-1)
+    return np.stack(euler_from_quaternion(*np.moveaxis(quat, -1, 0)), axis=-1)
 
 
 def _jsonable(value):
