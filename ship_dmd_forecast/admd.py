@@ -231,7 +231,8 @@ def _regress(state, physical, stabilize):
         orthonormal, triangular = np.linalg.qr(before)
         sigma = _svd(triangular, compute_uv=False)
     else:
-        sigma = _svd(before, compute_uv=False)
+        # wide: every window takes the SVD route, so one full SVD serves rank and basis
+        left, sigma, right_h = _svd(np.swapaxes(before, 1, 2))
     tolerance = max(before.shape[1:]) * np.finfo(float).eps * sigma[:, :1]
     rank = np.count_nonzero(sigma > tolerance, axis=1)
     eigenvalues = np.zeros((batch, size), dtype=complex)
@@ -248,10 +249,13 @@ def _regress(state, physical, stabilize):
             lam, vectors = np.linalg.eig(operator)
             vectors = _unit_physical(vectors, physical)
         else:
-            left, sigma_r, right_h = _svd(np.swapaxes(before[group], 1, 2))
-            basis = left[:, :, :r]
+            if tall:
+                group_left, group_sigma, group_right_h = _svd(np.swapaxes(before[group], 1, 2))
+            else:
+                group_left, group_sigma, group_right_h = left[group], sigma[group], right_h[group]
+            basis = group_left[:, :, :r]
             projected = (np.swapaxes(after[group], 1, 2)
-                         @ (np.swapaxes(right_h[:, :r], 1, 2) / sigma_r[:, None, :r]))
+                         @ (np.swapaxes(group_right_h[:, :r], 1, 2) / group_sigma[:, None, :r]))
             lam, reduced_vectors = np.linalg.eig(np.swapaxes(basis, 1, 2) @ projected)
             vectors = _unit_physical(projected @ reduced_vectors, physical,
                                      basis @ reduced_vectors)
