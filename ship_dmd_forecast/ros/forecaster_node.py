@@ -3,10 +3,11 @@
 """
 The ``forecaster`` node: real-time ADMD forecasts of ship motions in waves.
 
-The node is a thin rclpy shell over a ROS-free engine (:class:`ship_dmd_forecast.engine.ForecastEngine`): the grid
-resampler of :mod:`ship_dmd_forecast.grid` and :class:`ship_dmd_forecast.admd.ADMD`. Every
-input message goes to :meth:`ForecastEngine.push`; when a wave of grid rows is complete and
-the window is full, the engine refits and the node publishes the result.
+The node is a thin rclpy shell over a ROS-free engine
+(:class:`ship_dmd_forecast.engine.ForecastEngine`): the grid resampler of
+:mod:`ship_dmd_forecast.grid` and :class:`ship_dmd_forecast.admd.ADMD`. Every input message
+goes to :meth:`ForecastEngine.push`; when a wave of grid rows is complete and the window is
+full, the engine refits and the node publishes the result.
 
 Topics (the forecast contract)
 ------------------------------
@@ -449,7 +450,7 @@ class ForecasterNode(Node):
 
     def publish_forecast(self, result):
         """
-        Publish one :class:`~ship_dmd_forecast.engine.ForecastResult` on ``~/forecast`` and ``~/forecast/trajectory``.
+        Publish one refit's result on ``~/forecast`` and ``~/forecast/trajectory``.
 
         The forecast goes out as a row-major ``array.array('d')`` (no per-element
         conversion); trajectory points are built once per (steps, dt) and reused.
