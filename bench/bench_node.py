@@ -147,7 +147,7 @@ def cpu_phase(probe, executor, params, bag, topics, args, logdir):
 def core_baseline(args):
     """ADMD fit + forecast alone on windows of the same bag: (median, p99) [ms]."""
     from ship_dmd_forecast.admd import ADMD
-    from ship_dmd_forecast.grid import resample_bag
+    from ship_dmd_forecast.bagio.resample import resample_bag
     from ship_dmd_forecast.ros.forecaster_node import limit_blas_threads
     limit_blas_threads(1)
     series = resample_bag(args.bag_5415m, VARIABLES_5415M, 32, max_gap_s=2.0)

@@ -33,8 +33,9 @@ import warnings
 
 import numpy as np
 
+from ship_dmd_forecast import evaluation as study
 from ship_dmd_forecast.augmentation import augment, history_length
-from ship_dmd_forecast.evaluation import cli, study
+from ship_dmd_forecast.evaluation import cli
 from ship_dmd_forecast.metrics import all_metrics
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]

@@ -4,23 +4,29 @@
 The ROS-free online forecaster behind the ``forecaster`` node.
 
 :class:`ForecastEngine` turns input messages' field vectors into grid samples
-(:mod:`ship_dmd_forecast.grid`), refits ADMD every ``refit_every`` waves and tracks the live
-skill; the node only converts messages and publishes its results.
+(:mod:`ship_dmd_forecast.grid`), refits ADMD every ``refit_every`` waves, tracks the live
+skill (:mod:`ship_dmd_forecast.skill`) and owns its health: :meth:`ForecastEngine.status`
+returns a :class:`HealthReport` (level, reasons, counters, latencies, live skill, buffer
+fill). The node only converts messages, publishes results and turns the report into a
+``DiagnosticArray``. The configuration is the contract of :mod:`ship_dmd_forecast.config`.
 """
+from dataclasses import dataclass
 import math
 import time
 
 import numpy as np
 from ship_dmd_forecast.admd import ADMD
 from ship_dmd_forecast.augmentation import history_length
-from ship_dmd_forecast.grid import EncounterPeriodEstimator, ForecastSkill, GridResampler
+from ship_dmd_forecast.config import complete, max_gap_s, restarts, validate
+from ship_dmd_forecast.encounter import EncounterPeriodEstimator
+from ship_dmd_forecast.grid import GridResampler
+from ship_dmd_forecast.messages import NS
+from ship_dmd_forecast.skill import ForecastSkill
 
-#: Nanoseconds per second (stamps are integer nanoseconds).
-NS = 1_000_000_000
-
-#: Parameters whose change restarts the grid (and the warm-up).
-GRID_PARAMETERS = ('variables', 'samples_per_wave', 'encounter_period', 'te_variable',
-                   'te_smoothing', 'max_gap_s')
+#: Health levels of :class:`HealthReport` (the values of diagnostic_msgs/DiagnosticStatus).
+OK, WARN, ERROR = 0, 1, 2
+#: Refits kept for the latency percentiles.
+LATENCY_WINDOW = 1024
 
 
 class ForecastResult:
@@ -53,27 +59,101 @@ class ForecastResult:
         self.fit_s = fit_s
 
 
+@dataclass
+class HealthReport:
+    """
+    The engine's health at one moment (ROS-free; the node publishes it as diagnostics).
+
+    Attributes
+    ----------
+    level : int
+        :data:`OK`, :data:`WARN` or :data:`ERROR`.
+    reasons : list of str
+        Why the level is what it is (``['forecasting']`` when all is well).
+    values : list of (str, str)
+        Key-value pairs in publishing order: input rates [Hz], forecasts published, fit and
+        refit-to-publish latency [ms] (median, p99), buffer fill and rows, T_e in use and
+        estimated [s], grid step [s], failure, rejection and reset counters, live skill
+        ``skill_nrmse_now_k``.
+    buffer_fill : float
+        Fraction of the DMD window held, 0..1.
+    skill : ndarray
+        Live NRMSE per horizon wave (NaN before the first forecast is scored).
+
+    """
+
+    level: int
+    reasons: list
+    values: list
+    buffer_fill: float
+    skill: np.ndarray
+
+    @property
+    def message(self):
+        """Return the reasons joined in one line."""
+        return '; '.join(self.reasons)
+
+
+def _fmt(value, digits=4):
+    if value is None or not math.isfinite(value):
+        return 'n/a'
+    return f'{value:.{digits}g}'
+
+
+class _Inputs:
+    """Arrival counts and times of each input kind (monotonic clock)."""
+
+    def __init__(self):
+        """Start with no arrivals."""
+        self.arrivals = {}
+        self.counted = {}
+        self.last = {}
+
+    def arrive(self, kind, now):
+        self.arrivals[kind] = self.arrivals.get(kind, 0) + 1
+        self.last[kind] = now
+
+    def rate(self, kind, elapsed):
+        """Return the arrival rate [Hz] since the previous call for ``kind``."""
+        count = self.arrivals.get(kind, 0)
+        rate = (count - self.counted.get(kind, 0)) / elapsed
+        self.counted[kind] = count
+        return rate
+
+
 class ForecastEngine:
     """
-    ROS-free online forecaster: grid resampler, refit schedule, ADMD, live skill.
+    ROS-free online forecaster: grid resampler, refit schedule, ADMD, live skill, health.
 
     Parameters
     ----------
-    config : dict
-        Values of the node parameters (:data:`ship_dmd_forecast.ros.forecaster_node.PARAMETERS`;
-        only the numerical ones are read).
+    config : dict, optional
+        Parameter values of the contract (:data:`ship_dmd_forecast.config.PARAMETERS`);
+        missing ones take their defaults.
+
+    Raises
+    ------
+    ValueError
+        If a name is not a parameter or a value is invalid.
 
     """
 
-    def __init__(self, config):
-        """Build the grid, the model and the skill tracker from ``config``."""
-        self.config = dict(config)
+    def __init__(self, config=None):
+        """Validate ``config``, build the grid, the model and the skill tracker."""
+        self.config = complete(config)
         self.fit_failures = 0
         self.nonfinite_forecasts = 0
+        self.internal_errors = 0
         self.last_error = None
         self.published = 0
+        self._inputs = _Inputs()
+        self._latency = np.full((LATENCY_WINDOW, 2), np.nan)   # refit-to-publish, fit [s]
+        self._latency_count = 0
+        self._start = time.monotonic()
+        self._last_status = self._start
         self._build_grid()
         self._build_model()
+        self._reported = (dict(self.grid.rejected), dict(self.grid.resets))
 
     # -- configuration -------------------------------------------------------------------
     @property
@@ -94,15 +174,28 @@ class ForecastEngine:
             return None
         return self.grid.dt * self.config['samples_per_wave']
 
+    @property
+    def names(self):
+        """Variable names of the forecast columns, in order."""
+        return self.grid.names
+
+    @property
+    def kinds(self):
+        """Input kinds the engine needs: those of the variables, then ``te_variable``'s."""
+        kinds = list(self.grid.kinds)
+        te_kind = self.grid.te_kind
+        if te_kind is not None and te_kind not in kinds:
+            kinds.append(te_kind)
+        return tuple(kinds)
+
     def _build_grid(self, counters=None):
         c = self.config
         estimator = EncounterPeriodEstimator(smoothing=c['te_smoothing'])
         period = c['encounter_period'] if c['encounter_period'] > 0 else None
         dt = period / c['samples_per_wave'] if period else None
-        gap = c['max_gap_s'] if c['max_gap_s'] > 0 else None
         # with an estimated T_e the gap limit follows dt; start from a generous bound
         self.grid = GridResampler(c['variables'], dt, capacity=self.window_length,
-                                  max_gap_s=gap or 4.0 * (dt or 1.0),
+                                  max_gap_s=max_gap_s(c, dt or 1.0),
                                   te_variable=c['te_variable'], estimator=estimator)
         if counters is not None:
             self.grid.rejected.update(counters[0])
@@ -135,7 +228,7 @@ class ForecastEngine:
 
     def reconfigure(self, changes):
         """
-        Apply changed parameters; restart the grid only when it must.
+        Apply changed parameters; rebuild only what they need.
 
         Parameters
         ----------
@@ -144,22 +237,36 @@ class ForecastEngine:
 
         Returns
         -------
-        bool
-            True if the grid was restarted (warm-up again).
+        set of str
+            What was rebuilt, a subset of ``{'grid', 'model', 'inputs'}``
+            (:func:`ship_dmd_forecast.config.restarts`); ``'grid'`` means the buffer was
+            emptied and the forecaster warms up again.
+
+        Raises
+        ------
+        ValueError
+            If a value is invalid; nothing is changed then.
 
         """
-        changes = {k: v for k, v in changes.items() if self.config.get(k) != v}
+        changes = {k: (list(v) if k == 'variables' else v) for k, v in changes.items()
+                   if self.config.get(k) != v}
+        reason = validate({**self.config, **changes})
+        if reason:
+            raise ValueError(f'invalid parameter: {reason}')
         self.config.update(changes)
-        restart = any(name in changes for name in GRID_PARAMETERS)
-        if restart:
+        rebuilt = restarts(changes)
+        if 'grid' in rebuilt:
             self._build_grid(counters=(self.grid.rejected, self.grid.resets))
-        if restart or any(name in changes for name in
-                          ('niw', 'nde', 'nts', 'now', 'stabilize', 'refit_every',
-                           'skill_window', 'samples_per_wave')):
+        if 'model' in rebuilt:
             self._build_model()
-        return restart
+        return rebuilt
 
     # -- data ------------------------------------------------------------------------------
+    def reject_malformed(self, kind):
+        """Count a message of ``kind`` that could not be turned into fields."""
+        self._inputs.arrive(kind, time.monotonic())
+        self.grid.rejected['malformed'] += 1
+
     def push(self, kind, stamp, fields, on_forecast=None, on_modes=None):
         """
         Offer one message; refit and report when a wave completes the window.
@@ -184,6 +291,7 @@ class ForecastEngine:
             Rejection reason of the message, ``None`` if it was accepted.
 
         """
+        self._inputs.arrive(kind, time.monotonic())
         grid = self.grid
         reason = grid.push(kind, stamp, fields)
         if self.config['encounter_period'] <= 0.0:
@@ -210,6 +318,15 @@ class ForecastEngine:
                     on_modes(table)
         return reason
 
+    @property
+    def resets(self):
+        """Total grid resets so far (all reasons)."""
+        return sum(self.grid.resets.values())
+
+    def reset_summary(self):
+        """Return the grid resets so far in words, e.g. ``'gap 2, time_jump 1'``."""
+        return ', '.join(f'{k} {v}' for k, v in self.grid.resets.items() if v)
+
     def modes(self):
         """Return the finite rows of the last fit's modal table ``(k, 3)``, or None."""
         try:
@@ -228,8 +345,7 @@ class ForecastEngine:
             return
         self._te_used = estimate
         dt = estimate / self.config['samples_per_wave']
-        if self.config['max_gap_s'] <= 0.0:
-            self.grid.max_gap_ns = int(round(4.0 * dt * NS))
+        self.grid.max_gap_ns = int(round(max_gap_s(self.config, dt) * NS))
         self.grid.set_dt(dt)
 
     def _refit(self):
@@ -252,3 +368,107 @@ class ForecastEngine:
         self.published += 1
         return ForecastResult(int(stamps[-1]), int(stamps[0]), self.grid.dt,
                               np.ascontiguousarray(values, dtype=float), fit_s)
+
+    # -- health ----------------------------------------------------------------------------
+    def record_latency(self, refit_to_publish_s, fit_s):
+        """Record one refit's refit-to-publish and fit times [s] (measured by the caller)."""
+        self._latency[self._latency_count % LATENCY_WINDOW] = (refit_to_publish_s, fit_s)
+        self._latency_count += 1
+
+    def internal_error(self):
+        """Count an unexpected error of the caller's message handling."""
+        self.internal_errors += 1
+
+    def latency_summary(self):
+        """Return (median, p99) of refit-to-publish and of fit latency [s] (NaN if none)."""
+        count = min(self._latency_count, LATENCY_WINDOW)
+        if count == 0:
+            return (math.nan,) * 4
+        total, fit = self._latency[:count, 0], self._latency[:count, 1]
+        return (float(np.median(total)), float(np.percentile(total, 99)),
+                float(np.median(fit)), float(np.percentile(fit, 99)))
+
+    def status(self, topics=None, now=None):
+        """
+        Return the health report; counts and rates are those since the previous call.
+
+        Parameters
+        ----------
+        topics : dict, optional
+            ``kind -> topic name`` of the inputs to report (rates, staleness); default every
+            kind of :attr:`kinds`, labelled by kind.
+        now : float, optional
+            Monotonic time [s] (default :func:`time.monotonic`).
+
+        Returns
+        -------
+        HealthReport
+
+        """
+        now = time.monotonic() if now is None else now
+        topics = topics or {kind: kind for kind in self.kinds}
+        elapsed = max(now - self._last_status, 1e-9)
+        self._last_status = now
+        config, grid = self.config, self.grid
+        level, reasons, values = OK, [], []
+
+        def flag(at_least, reason):
+            nonlocal level
+            level = max(level, at_least)
+            reasons.append(reason)
+
+        for kind, topic in topics.items():
+            values.append((f'input_rate_hz {topic}', f'{self._inputs.rate(kind, elapsed):.2f}'))
+            last = self._inputs.last.get(kind)
+            if last is None:
+                if now - self._start > config['stale_timeout_s']:
+                    flag(WARN, f'no message yet on {topic}')
+            elif now - last > config['stale_timeout_s']:
+                flag(WARN, f'stale input: {topic} silent for {now - last:.1f} s')
+        rejected_before, resets_before = self._reported
+        new_rejections = {k: v - rejected_before.get(k, 0) for k, v in grid.rejected.items()
+                          if v - rejected_before.get(k, 0) > 0}
+        new_resets = {k: v - resets_before.get(k, 0) for k, v in grid.resets.items()
+                      if v - resets_before.get(k, 0) > 0}
+        self._reported = (dict(grid.rejected), dict(grid.resets))
+        if new_rejections:
+            flag(WARN, 'rejected samples: ' + ', '.join(
+                f'{k} {v}' for k, v in new_rejections.items()))
+        if new_resets:
+            flag(WARN, 'grid reset: ' + ', '.join(f'{k} {v}' for k, v in new_resets.items()))
+        fill = grid.ring.count / grid.ring.capacity
+        if grid.dt is None:
+            flag(WARN, 'warming up: estimating the encounter period')
+        elif fill < 1.0:
+            flag(WARN, f'warming up: buffer {100 * fill:.0f} % full')
+        if self.last_error:
+            flag(ERROR, self.last_error)
+        if self.internal_errors:
+            flag(ERROR, f'{self.internal_errors} internal errors')
+        if not reasons:
+            reasons.append('forecasting')
+        median, p99, fit_median, fit_p99 = self.latency_summary()
+        te_estimate = grid.estimator.period if grid.estimator is not None else None
+        skill = self.skill.skill
+        values += [
+            ('forecasts_published', str(self.published)),
+            ('fit_latency_ms_median', _fmt(fit_median * 1e3)),
+            ('fit_latency_ms_p99', _fmt(fit_p99 * 1e3)),
+            ('refit_to_publish_ms_median', _fmt(median * 1e3)),
+            ('refit_to_publish_ms_p99', _fmt(p99 * 1e3)),
+            ('buffer_fill', f'{fill:.3f}'),
+            ('buffer_rows', f'{grid.ring.count}/{grid.ring.capacity}'),
+            ('encounter_period_s', _fmt(self.encounter_period)),
+            ('encounter_period_estimate_s', _fmt(te_estimate)),
+            ('dt_s', _fmt(grid.dt)),
+            ('grid_rows_total', str(grid.rows_total)),
+            ('fit_failures', str(self.fit_failures)),
+            ('nonfinite_forecasts', str(self.nonfinite_forecasts)),
+            ('internal_errors', str(self.internal_errors)),
+            ('skill_forecasts_scored', str(self.skill.completed)),
+        ]
+        values += [(f'rejected_{k}', str(v)) for k, v in grid.rejected.items()]
+        values += [(f'reset_{k}', str(v)) for k, v in grid.resets.items()]
+        values += [(f'skill_nrmse_now_{i + 1}', _fmt(s)) for i, s in enumerate(skill)]
+        return HealthReport(level=level, reasons=reasons, values=values, buffer_fill=fill,
+                            skill=skill)

@@ -4,7 +4,8 @@
 Resampling of asynchronous input topics onto the uniform DMD grid (node and study).
 
 The forecaster node and the offline study share this one implementation: the node pushes
-every message as it arrives, :func:`resample_bag` pushes a bag's messages in stamp order.
+every message as it arrives, :func:`resample_topics` (through
+:func:`ship_dmd_forecast.bagio.resample.resample_bag`) pushes a bag's messages in stamp order.
 
 How a grid row is made
 ----------------------
@@ -37,7 +38,8 @@ up again.
 Changing encounter period
 -------------------------
 With a configured ``T_e`` the grid step is fixed. With ``T_e`` estimated online
-(:class:`EncounterPeriodEstimator`, mean up-crossing period of one variable), the caller
+(:class:`ship_dmd_forecast.encounter.EncounterPeriodEstimator`, median up-crossing
+period of one variable), the caller
 calls :meth:`GridResampler.set_dt` when the smoothed estimate has moved by more than its
 tolerance; the rows already in the buffer are then linearly re-interpolated onto the new
 step, anchored at the newest row, so forecasting continues through a KCS turn without a
@@ -51,7 +53,8 @@ import math
 from typing import Dict, Optional, Tuple
 
 import numpy as np
-from ship_dmd_forecast.bagio.schema import FIELDS
+from ship_dmd_forecast.encounter import EncounterPeriodEstimator
+from ship_dmd_forecast.messages import FIELDS, NS
 from ship_dmd_forecast.variables import KindExtractor, resolve
 
 #: Reasons for dropping one message.
@@ -59,7 +62,6 @@ REJECTIONS = ('malformed', 'nonfinite', 'absurd', 'duplicate', 'out_of_order')
 #: Reasons for a reset of the grid.
 RESETS = ('time_jump', 'gap', 'overflow')
 
-_NS = 1_000_000_000
 _TWO_PI = 2.0 * math.pi
 
 
@@ -134,86 +136,6 @@ class GridRing:
         return ring
 
 
-class EncounterPeriodEstimator:
-    """
-    Online encounter period: median of recent up-crossing periods of one signal.
-
-    The signal is centred on a running mean (cumulative until the first estimate, then an
-    exponential mean with a time constant of four current periods) and an up-crossing of
-    zero counts only after the centred signal went below ``-hysteresis`` times its running
-    standard deviation, so noise around zero does not create spurious crossings. The
-    crossing instant is interpolated linearly between samples. The estimate is the median
-    of the last ``smoothing`` crossing intervals within ``[min_period_s, max_period_s]``.
-    For irregular waves this is the mean up-crossing (zero-crossing) period of the
-    response, which lies between the spectral-peak and the spectral-mean periods.
-
-    Parameters
-    ----------
-    smoothing : int
-        Crossing intervals in the median (>= 1).
-    hysteresis : float
-        Re-arming threshold in running standard deviations (>= 0).
-    min_period_s, max_period_s : float
-        Intervals outside this range [s] are ignored.
-
-    """
-
-    def __init__(self, smoothing=16, hysteresis=0.25, min_period_s=0.05, max_period_s=120.0):
-        """Set up; see the class documentation for the parameters."""
-        if smoothing < 1:
-            raise ValueError(f'smoothing must be >= 1, got {smoothing}')
-        if not 0.0 < min_period_s < max_period_s:
-            raise ValueError('need 0 < min_period_s < max_period_s')
-        self.smoothing = int(smoothing)
-        self.hysteresis = float(hysteresis)
-        self.min_period_s = float(min_period_s)
-        self.max_period_s = float(max_period_s)
-        self._intervals = deque(maxlen=self.smoothing)
-        self.period = None
-        self.restart()
-
-    def restart(self):
-        """Forget the signal's history (after a reset); keep the current estimate."""
-        self._n = 0
-        self._mean = 0.0
-        self._var = 0.0
-        self._prev = None
-        self._armed = False
-        self._last_crossing = None
-
-    def update(self, t_s, x):
-        """Feed one sample ``x`` at time ``t_s`` [s]; return the current estimate or None."""
-        if self._n == 0 or self.period is None:
-            self._n += 1
-            delta = x - self._mean
-            self._mean += delta / self._n
-            self._var += (delta * (x - self._mean) - self._var) / self._n
-        else:
-            step = t_s - self._prev[0]
-            alpha = 1.0 - math.exp(-max(step, 0.0) / (4.0 * self.period))
-            delta = x - self._mean
-            self._mean += alpha * delta
-            self._var = (1.0 - alpha) * (self._var + alpha * delta * delta)
-        centred = x - self._mean
-        threshold = self.hysteresis * math.sqrt(max(self._var, 0.0))
-        if centred < -threshold:
-            self._armed = True
-        if self._prev is not None:
-            t_prev, c_prev = self._prev
-            if self._armed and c_prev < 0.0 <= centred and t_s > t_prev:
-                crossing = t_prev + (t_s - t_prev) * (-c_prev) / (centred - c_prev)
-                if self._last_crossing is not None:
-                    interval = crossing - self._last_crossing
-                    if self.min_period_s <= interval <= self.max_period_s:
-                        self._intervals.append(interval)
-                        if len(self._intervals) >= min(3, self.smoothing):
-                            self.period = float(np.median(self._intervals))
-                self._last_crossing = crossing
-                self._armed = False
-        self._prev = (t_s, centred)
-        return self.period
-
-
 class _Topic:
     """Queue and bookkeeping of one input kind."""
 
@@ -280,7 +202,7 @@ class GridResampler:
             raise ValueError(f'max_gap_s must be > 0, got {max_gap_s}')
         self.names = tuple(v.name for v in variables)
         self.n = len(variables)
-        self.max_gap_ns = int(round(max_gap_s * _NS))
+        self.max_gap_ns = int(round(max_gap_s * NS))
         self.topics: Dict[str, _Topic] = {}
         for kind in FIELDS:
             cols = [i for i, v in enumerate(variables) if v.kind == kind]
@@ -309,6 +231,11 @@ class GridResampler:
         if dt is not None:
             self.set_dt(dt)
 
+    @property
+    def te_kind(self):
+        """Input kind feeding the encounter-period estimator, or None."""
+        return None if self._te_extractor is None else self._te_extractor.kind
+
     # -- configuration -------------------------------------------------------------------
     def set_dt(self, dt):
         """
@@ -324,7 +251,7 @@ class GridResampler:
             raise ValueError(f'dt must be finite and > 0, got {dt}')
         old = self.dt
         self.dt = float(dt)
-        self._dt_ns = self.dt * _NS
+        self._dt_ns = self.dt * NS
         if old is None or old == self.dt or self.ring.count == 0:
             return
         stamps, values = self.ring.window()
@@ -375,7 +302,7 @@ class GridResampler:
         stamp_ns : int
             Header stamp [ns].
         fields : sequence of float, length len(FIELDS[kind])
-            Flat field vector (:func:`ship_dmd_forecast.bagio.schema.fields_from_message`).
+            Flat field vector (:func:`ship_dmd_forecast.messages.fields_from_message`).
 
         Returns
         -------
@@ -399,7 +326,7 @@ class GridResampler:
         topic = self.topics.get(kind)
         if topic is None:
             if te_value is not None:
-                self.estimator.update(stamp_ns / _NS, te_value)
+                self.estimator.update(stamp_ns / NS, te_value)
             return None
         reason = topic.extractor.check(fields)
         if reason is not None:
@@ -427,7 +354,7 @@ class GridResampler:
         topic.last_values = values
         topic.accepted += 1
         if te_value is not None:
-            self.estimator.update(stamp_ns / _NS, te_value)
+            self.estimator.update(stamp_ns / NS, te_value)
         return None
 
     # -- output --------------------------------------------------------------------------
@@ -478,113 +405,6 @@ class GridResampler:
         self.rows += 1
         self.rows_total += 1
         return True
-
-
-class ForecastSkill:
-    """
-    Live skill: NRMSE of earlier forecasts against what was then observed.
-
-    Each forecast registered with :meth:`add` is compared, row by row, with the grid rows
-    that arrive afterwards (:meth:`observe`). When all its steps have been observed, its
-    NRMSE (:func:`ship_dmd_forecast.metrics.nrmse`, averaged over variables) is computed for
-    every horizon of ``k = 1 .. waves`` encounter waves, over the first ``k`` waves of the
-    forecast and normalised by the standard deviation of the observation over the same
-    span: entry ``k - 1`` is the paper's NRMSE for ``NOW = k``. A variable constant over the
-    span (infinite NRMSE unless forecast exactly) is left out of that average.
-    :attr:`skill` is the mean over the last ``window`` completed forecasts. Storage is
-    allocated once.
-
-    Parameters
-    ----------
-    steps : int
-        Forecast length in grid steps.
-    n : int
-        Variables.
-    samples_per_wave : int
-        Grid steps per encounter wave.
-    max_pending : int
-        Forecasts that can be awaiting observation at once.
-    window : int
-        Completed forecasts averaged in :attr:`skill`.
-
-    """
-
-    def __init__(self, steps, n, samples_per_wave, max_pending, window=10):
-        """Set up; see the class documentation for the parameters."""
-        self.steps = int(steps)
-        self.n = int(n)
-        self.samples_per_wave = int(samples_per_wave)
-        self.waves = int(math.ceil(self.steps / self.samples_per_wave))
-        self._forecast = np.zeros((max_pending, self.steps, self.n))
-        self._observed = np.zeros((max_pending, self.steps, self.n))
-        self._first = np.full(max_pending, -1, dtype=np.int64)
-        self._history = np.full((window, self.waves), np.nan)
-        self._history_pos = 0
-        self.completed = 0
-        self.dropped = 0
-        self.segment = None
-
-    def reset(self):
-        """Drop pending forecasts (after a grid reset or re-grid); keep the history."""
-        self.dropped += int(np.count_nonzero(self._first >= 0))
-        self._first[:] = -1
-
-    def add(self, first_index, forecast, segment=None):
-        """Register a forecast whose first row is grid row ``first_index``."""
-        if segment != self.segment:
-            self.reset()
-            self.segment = segment
-        free = np.flatnonzero(self._first < 0)
-        if free.size == 0:
-            oldest = int(np.argmin(self._first))
-            self._first[oldest] = -1
-            self.dropped += 1
-            free = np.array([oldest])
-        slot = int(free[0])
-        self._forecast[slot] = forecast
-        self._first[slot] = first_index
-
-    def observe(self, index, row, segment=None):
-        """Compare grid row ``index`` with the pending forecasts covering it."""
-        if segment != self.segment:
-            self.reset()
-            self.segment = segment
-            return
-        for slot in np.flatnonzero(self._first >= 0):
-            offset = index - int(self._first[slot])
-            if 0 <= offset < self.steps:
-                self._observed[slot, offset] = row
-                if offset == self.steps - 1:
-                    self._complete(int(slot))
-
-    def _complete(self, slot):
-        from ship_dmd_forecast.metrics import nrmse
-        spw = self.samples_per_wave
-        scores = np.full(self.waves, np.nan)
-        for wave in range(self.waves):
-            pred = self._forecast[slot, :(wave + 1) * spw]
-            true = self._observed[slot, :(wave + 1) * spw]
-            if len(pred) >= 2:
-                per_variable = nrmse(pred, true)
-                finite = per_variable[np.isfinite(per_variable)]
-                if finite.size:
-                    scores[wave] = float(finite.mean())
-        self._history[self._history_pos] = scores
-        self._history_pos = (self._history_pos + 1) % len(self._history)
-        self.completed += 1
-        self._first[slot] = -1
-
-    @property
-    def skill(self):
-        """Mean NRMSE per horizon (1 .. waves waves) of the last forecasts (NaN if none)."""
-        done = self._history[np.isfinite(self._history).any(axis=1)]
-        out = np.full(self.waves, np.nan)
-        for wave in range(self.waves):
-            column = done[:, wave]
-            column = column[np.isfinite(column)]
-            if column.size:
-                out[wave] = float(column.mean())
-        return out
 
 
 @dataclass
@@ -675,100 +495,7 @@ def resample_topics(topics, variables, dt, max_gap_s):
             segment_out.append(resampler.segment)
     stamps_ns = np.array(stamps_out, dtype=np.int64)
     values = np.array(values_out).reshape(-1, resampler.n)
-    return GridSeries(time=stamps_ns / _NS, values=values, names=resampler.names,
+    return GridSeries(time=stamps_ns / NS, values=values, names=resampler.names,
                       dt=float(dt), stamps_ns=stamps_ns,
                       segment=np.array(segment_out, dtype=int),
                       rejected=dict(resampler.rejected), resets=dict(resampler.resets))
-
-
-def estimate_encounter_period(stamps_ns, values, smoothing=None):
-    """
-    Encounter period [s] of a whole record: median up-crossing period of ``values``.
-
-    Uses :class:`EncounterPeriodEstimator` with the median over all crossing intervals of
-    the record (``smoothing=None``), so online and offline estimates share one definition.
-
-    Raises
-    ------
-    ValueError
-        If fewer than three up-crossing intervals are found.
-
-    """
-    values = np.asarray(values, dtype=float)
-    keep = np.isfinite(values)
-    count = max(int(keep.sum()), 1)
-    estimator = EncounterPeriodEstimator(smoothing=smoothing or count)
-    for t, x in zip(np.asarray(stamps_ns)[keep], values[keep]):
-        estimator.update(int(t) / _NS, float(x))
-    if estimator.period is None:
-        raise ValueError('fewer than three up-crossings: cannot estimate the encounter period')
-    return estimator.period
-
-
-def resample_bag(bag_path, variables, samples_per_wave=32, encounter_period_s=None,
-                 max_gap_s=None, te_variable='pitch', topic_names=None):
-    """
-    Read a bag and resample it onto the DMD grid exactly as the forecaster node does.
-
-    Parameters
-    ----------
-    bag_path : str or path-like
-        rosbag2 directory (MCAP storage).
-    variables : sequence of str
-        State variables (registry names), in column order.
-    samples_per_wave : int
-        Grid steps per encounter wave (the paper uses 32).
-    encounter_period_s : float, optional
-        Encounter period [s]. ``None`` or 0: the bag's run metadata value
-        (``mean_encounter_period_s`` or ``encounter_period_s``, at the top level or under
-        ``run`` or ``simulation``) if present, else the median up-crossing period of
-        ``te_variable`` over the whole record (:func:`estimate_encounter_period`).
-    max_gap_s : float, optional
-        Longest accepted interval between two messages of a topic [s]; default four grid
-        steps.
-    te_variable : str
-        Variable used when the encounter period has to be estimated.
-    topic_names : dict, optional
-        ``kind -> topic`` when the bag does not use the default names of
-        :data:`ship_dmd_forecast.bagio.schema.TOPICS`.
-
-    Returns
-    -------
-    GridSeries
-
-    """
-    from ship_dmd_forecast.bagio.reader import read_bag
-    needed = [resolve([v])[0].kind for v in variables]
-    if not encounter_period_s:      # None or 0, as the node's encounter_period parameter
-        encounter_period_s = None
-    if encounter_period_s is None:
-        needed.append(resolve([te_variable])[0].kind)
-    bag = read_bag(bag_path, required=tuple(dict.fromkeys(needed)), topics=topic_names)
-    topics = {kind: (data.stamps_ns, data.values) for kind, data in bag.topics.items()}
-    if encounter_period_s is None:
-        encounter_period_s = _metadata_period(bag)
-    if encounter_period_s is None:
-        te_var = resolve([te_variable])[0]
-        if te_var.kind not in topics:
-            raise ValueError(f'no {te_var.kind} messages to estimate the encounter period')
-        stamps, fields = topics[te_var.kind]
-        values = KindExtractor(te_var.kind, [te_var])(fields)[:, 0]
-        encounter_period_s = estimate_encounter_period(stamps, values)
-    if not (encounter_period_s > 0.0 and samples_per_wave >= 1):
-        raise ValueError('need encounter_period_s > 0 and samples_per_wave >= 1')
-    dt = encounter_period_s / samples_per_wave
-    series = resample_topics(topics, variables, dt, max_gap_s or 4.0 * dt)
-    series.encounter_period = float(encounter_period_s)
-    return series
-
-
-def _metadata_period(bag):
-    """Return the mean encounter period [s] recorded in a bag's run metadata, or None."""
-    metadata = getattr(bag, 'metadata', None) or {}
-    for section in (metadata, metadata.get('simulation') or {}, metadata.get('run') or {}):
-        for key in ('encounter_period_s', 'mean_encounter_period_s', 'mean_encounter_period',
-                    'encounter_period'):
-            value = section.get(key)
-            if isinstance(value, (int, float)) and value > 0:
-                return float(value)
-    return None

@@ -17,6 +17,27 @@ import numpy as np
 CONSTANT_TOLERANCE = 1e-12
 
 
+def is_constant(mean, spread):
+    """
+    Return where a series of mean ``mean`` and deviation ``spread`` counts as constant.
+
+    The package's one rule (metrics, ADMD's standardisation, the study): the spread is zero
+    or at most :data:`CONSTANT_TOLERANCE` of the mean's magnitude, so a rescaled constant
+    still counts as constant.
+
+    Parameters
+    ----------
+    mean, spread : array_like
+        Mean and standard deviation of each series, same units.
+
+    Returns
+    -------
+    ndarray of bool
+
+    """
+    return (spread <= CONSTANT_TOLERANCE * np.abs(mean)) | (spread == 0)
+
+
 def _pair(forecast, truth):
     x = np.asarray(forecast, dtype=float)
     y = np.asarray(truth, dtype=float)
@@ -78,14 +99,10 @@ def pearson_r(forecast, truth):
     syy = np.sum(dy ** 2, axis=-2)
     with np.errstate(divide='ignore', invalid='ignore'):
         r = np.sum(dx * dy, axis=-2) / np.sqrt(sxx * syy)
-    return np.where(_varies(sxx, mean_x, x.shape[-2]) & _varies(syy, mean_y, y.shape[-2]),
-                    np.clip(r, -1.0, 1.0), np.nan)
-
-
-def _varies(sum_squares, mean, count):
-    """Return where a series' spread exceeds rounding (1e-12 of its magnitude)."""
-    spread = np.sqrt(sum_squares / count)
-    return spread > CONSTANT_TOLERANCE * np.maximum(np.abs(mean[..., 0, :]), spread)
+    count = x.shape[-2]
+    constant = (is_constant(mean_x[..., 0, :], np.sqrt(sxx / count))
+                | is_constant(mean_y[..., 0, :], np.sqrt(syy / count)))
+    return np.where(constant, np.nan, np.clip(r, -1.0, 1.0))
 
 
 def aam(forecast, truth):

@@ -4,7 +4,7 @@
 Registry of the state variables the forecaster can put in its DMD state.
 
 Every variable is computed from the flat field vector of ONE input kind (see
-:data:`ship_dmd_forecast.bagio.schema.FIELDS`), so it can be evaluated the moment a message
+:data:`ship_dmd_forecast.messages.FIELDS`), so it can be evaluated the moment a message
 of that kind arrives, before resampling onto the DMD grid. Extractors are vectorised: they
 take a ``(K, len(FIELDS[kind]))`` array of K messages and return K values.
 
@@ -44,7 +44,7 @@ import math
 from typing import Callable, Tuple
 
 import numpy as np
-from ship_dmd_forecast.bagio.schema import FIELDS
+from ship_dmd_forecast.messages import ArrayMath, euler_angles, FIELDS, ScalarMath
 
 #: Plausibility bound on the magnitude of every raw field, in the field's SI unit. Values are
 #: generous (a ship is not at 1e7 m nor at 100 m/s); they catch corrupt messages, not rare
@@ -66,73 +66,6 @@ _QUATERNION = ('qx', 'qy', 'qz', 'qw')
 
 def _column(kind, field):
     return FIELDS[kind].index(field)
-
-
-class _Math:
-    """Scalar functions (one message at a time, the node's hot path)."""
-
-    sin = staticmethod(math.sin)
-    cos = staticmethod(math.cos)
-    atan2 = staticmethod(math.atan2)
-    asin = staticmethod(math.asin)
-    hypot = staticmethod(math.hypot)
-    sqrt = staticmethod(math.sqrt)
-
-    @staticmethod
-    def clip(value, low, high):
-        """Clip ``value`` to [low, high]."""
-        return min(max(value, low), high)
-
-    @staticmethod
-    def positive_or_one(value):
-        """Return ``value`` where positive, else 1."""
-        return value if value > 0.0 else 1.0
-
-
-class _Numpy:
-    """Vectorised functions (many messages at once, offline)."""
-
-    sin = staticmethod(np.sin)
-    cos = staticmethod(np.cos)
-    atan2 = staticmethod(np.arctan2)
-    asin = staticmethod(np.arcsin)
-    hypot = staticmethod(np.hypot)
-    sqrt = staticmethod(np.sqrt)
-    clip = staticmethod(np.clip)
-
-    @staticmethod
-    def positive_or_one(value):
-        """Return ``value`` where positive, else 1."""
-        return np.where(value > 0.0, value, 1.0)
-
-
-def _euler(qx, qy, qz, qw, xp):
-    """Roll, pitch, yaw of a quaternion (normalised here), with function set ``xp``."""
-    norm = xp.positive_or_one(xp.sqrt(qx * qx + qy * qy + qz * qz + qw * qw))
-    qx, qy, qz, qw = qx / norm, qy / norm, qz / norm, qw / norm
-    roll = xp.atan2(2.0 * (qw * qx + qy * qz), 1.0 - 2.0 * (qx * qx + qy * qy))
-    pitch = xp.asin(xp.clip(2.0 * (qw * qy - qz * qx), -1.0, 1.0))
-    yaw = xp.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
-    return roll, pitch, yaw
-
-
-def euler_from_quaternion(qx, qy, qz, qw):
-    """
-    Return roll, pitch, yaw [rad] of quaternions, REP 103 intrinsic z-y'-x''.
-
-    Parameters
-    ----------
-    qx, qy, qz, qw : array_like
-        Components of quaternions (vector part first); they are normalised first.
-
-    Returns
-    -------
-    roll, pitch, yaw : ndarray
-        Roll and yaw in (-pi, pi], pitch in [-pi/2, pi/2].
-
-    """
-    qx, qy, qz, qw = (np.asarray(a, dtype=float) for a in (qx, qy, qz, qw))
-    return _euler(qx, qy, qz, qw, _Numpy)
 
 
 def _field(name):
@@ -370,22 +303,22 @@ class KindExtractor:
     def _columns(self, values, xp):
         columns = dict(zip(FIELDS[self.kind], values))
         if self.needs_euler:
-            columns['euler'] = _euler(columns['qx'], columns['qy'], columns['qz'],
-                                      columns['qw'], xp)
+            columns['euler'] = euler_angles(columns['qx'], columns['qy'], columns['qz'],
+                                            columns['qw'], xp)
         return columns
 
     def one(self, fields):
         """Evaluate the variables on one message's fields; return a list of floats."""
-        columns = self._columns([float(v) for v in fields], _Math)
-        return [float(var.extract(columns, _Math)) for var in self.variables]
+        columns = self._columns([float(v) for v in fields], ScalarMath)
+        return [float(var.extract(columns, ScalarMath)) for var in self.variables]
 
     def __call__(self, fields):
         """Evaluate the variables on ``(K, nfields)`` fields; return ``(K, nvars)``."""
         fields = np.atleast_2d(np.asarray(fields, dtype=float))
-        columns = self._columns(list(fields.T), _Numpy)
+        columns = self._columns(list(fields.T), ArrayMath)
         out = np.empty((fields.shape[0], len(self.variables)))
         for j, var in enumerate(self.variables):
-            out[:, j] = var.extract(columns, _Numpy)
+            out[:, j] = var.extract(columns, ArrayMath)
         return out
 
 

@@ -14,11 +14,11 @@ from rosbags.typesys import get_typestore, Stores
 from scipy.spatial.transform import Rotation
 from ship_dmd_forecast.bagio import make_bags
 from ship_dmd_forecast.bagio.reader import read_bag, read_bag_mcap
-from ship_dmd_forecast.bagio.schema import FIELDS, TOPICS
 from ship_dmd_forecast.bagio.writer import (CUSTOM_DATA_KEY, DEFAULT_OFFSETS_S,
-                                            DEFAULT_RATES_HZ, euler_to_quaternion,
-                                            MARINE_SENSOR_NOISE, quaternion_to_euler,
+                                            DEFAULT_RATES_HZ, MARINE_SENSOR_NOISE,
                                             SIDECAR_NAME, write_bag)
+from ship_dmd_forecast.messages import (euler_to_quaternion, FIELDS, quaternion_to_euler,
+                                        TOPICS)
 from ship_dmd_forecast.simulation.record import ShipRecord
 import yaml
 

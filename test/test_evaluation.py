@@ -15,8 +15,9 @@ import shutil
 import numpy as np
 import pytest
 
+from ship_dmd_forecast import evaluation as study
 from ship_dmd_forecast.admd import ADMD, Persistence
-from ship_dmd_forecast.evaluation import cli, study
+from ship_dmd_forecast.evaluation import cli
 from ship_dmd_forecast.metrics import all_metrics
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
@@ -200,7 +201,7 @@ def test_dask_local_cluster_gives_identical_results(series, result):
 
 
 def test_unreachable_scheduler_is_a_clear_error(series, monkeypatch):
-    from ship_dmd_forecast.evaluation import distributed
+    from ship_dmd_forecast.evaluation import executors as distributed
     monkeypatch.setattr(distributed, 'CONNECT_TIMEOUT_S', 1.0)
     with pytest.raises(ValueError, match='cannot connect to the Dask scheduler'):
         study.run_study([series], SMALL, scheduler='tcp://127.0.0.1:9', progress=False)

@@ -16,7 +16,8 @@ import pathlib
 import numpy as np
 import pytest
 
-from ship_dmd_forecast.evaluation import cli, study
+from ship_dmd_forecast import evaluation as study
+from ship_dmd_forecast.evaluation import cli
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 DESIGN = study.StudyDesign(niw=(2, 4, 8), now=(1, 2, 4), nde=(0, 1, 2), nts=(0, 2, 4),

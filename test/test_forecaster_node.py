@@ -6,7 +6,7 @@ The forecaster node driven through its callbacks by bag messages (no DDS traffic
 The node is created in an rclpy context (run under scripts/isolated.sh), but messages are
 handed to its subscription callbacks directly and its publishers are replaced by recorders,
 so the results are deterministic. Forecasts are compared with the offline path:
-:func:`ship_dmd_forecast.grid.resample_bag` and :class:`ship_dmd_forecast.admd.ADMD`.
+:func:`ship_dmd_forecast.bagio.resample.resample_bag` and :class:`ship_dmd_forecast.admd.ADMD`.
 """
 from pathlib import Path
 import time
@@ -20,7 +20,7 @@ from rosbags.rosbag2 import Reader, StoragePlugin, Writer
 from rosbags.typesys import get_typestore, Stores
 from ship_dmd_forecast.admd import ADMD
 from ship_dmd_forecast.augmentation import history_length
-from ship_dmd_forecast.grid import resample_bag
+from ship_dmd_forecast.bagio.resample import resample_bag
 from ship_dmd_forecast.ros.forecaster_node import _EventLog, ForecasterNode, limit_blas_threads
 
 pytestmark = pytest.mark.ros

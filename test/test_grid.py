@@ -5,10 +5,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from ship_dmd_forecast.bagio.schema import FIELDS
-from ship_dmd_forecast.grid import (EncounterPeriodEstimator, estimate_encounter_period,
-                                    ForecastSkill, GridResampler, GridRing, resample_bag,
-                                    resample_topics)
+from ship_dmd_forecast.bagio.resample import resample_bag
+from ship_dmd_forecast.encounter import EncounterPeriodEstimator, estimate_encounter_period
+from ship_dmd_forecast.grid import GridResampler, GridRing, resample_topics
+from ship_dmd_forecast.messages import FIELDS
+from ship_dmd_forecast.skill import ForecastSkill
 
 NS = 1_000_000_000
 ODO = FIELDS['odometry']

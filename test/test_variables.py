@@ -3,7 +3,7 @@
 """The variable registry against closed forms (quaternion products, rotations)."""
 import numpy as np
 import pytest
-from ship_dmd_forecast.bagio.schema import FIELDS
+from ship_dmd_forecast.messages import FIELDS
 from ship_dmd_forecast.variables import (extract, KindExtractor, REGISTRY, required_kinds,
                                          resolve)
 

@@ -15,7 +15,7 @@ import sys
 import numpy as np
 from scipy.signal import welch
 from ship_dmd_forecast.bagio.reader import read_bag
-from ship_dmd_forecast.bagio.writer import quaternion_to_euler
+from ship_dmd_forecast.messages import quaternion_to_euler
 
 #: Bags drawn per case, and the bag whose spectra are overlaid (noisy variant), if any.
 CASES = {

@@ -12,21 +12,20 @@ Two independent readers return the same :class:`BagData`:
 - :func:`read_bag_mcap` uses the ``mcap`` library and the ``mcap_ros2`` decoder on every
   message, sharing no decoding code with :func:`read_bag`; it exists to cross-check it.
 
-Both reduce messages with :func:`ship_dmd_forecast.bagio.schema.fields_from_message` (or its
-vectorised equivalent) so the field layout is :data:`~ship_dmd_forecast.bagio.schema.FIELDS`.
+Both reduce messages with :func:`ship_dmd_forecast.messages.fields_from_message` (or its
+vectorised equivalent) so the field layout is :data:`~ship_dmd_forecast.messages.FIELDS`.
 """
 from dataclasses import dataclass, field
 import hashlib
-import json
 from pathlib import Path
 import struct
 
 import numpy as np
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import get_typestore, Stores
-from ship_dmd_forecast.bagio.schema import FIELDS, fields_from_message, RUDDER_JOINT
-from ship_dmd_forecast.bagio.schema import stamp_ns, TOPICS
-from ship_dmd_forecast.bagio.writer import CUSTOM_DATA_KEY, SIDECAR_NAME
+from ship_dmd_forecast.bagio.metadata import read_run_metadata, SIDECAR_NAME
+from ship_dmd_forecast.messages import FIELDS, fields_from_message, NS, RUDDER_JOINT
+from ship_dmd_forecast.messages import stamp_ns, TOPICS
 import yaml
 
 #: Kinds a bag must contain unless the caller asks otherwise.
@@ -43,11 +42,11 @@ class TopicData:
     Attributes
     ----------
     kind : str
-        Input kind (key of :data:`~ship_dmd_forecast.bagio.schema.TOPICS`).
+        Input kind (key of :data:`~ship_dmd_forecast.messages.TOPICS`).
     topic, msgtype : str
         Topic name and ROS message type.
     fields : tuple of str
-        Column names of ``values`` (:data:`~ship_dmd_forecast.bagio.schema.FIELDS`).
+        Column names of ``values`` (:data:`~ship_dmd_forecast.messages.FIELDS`).
     stamps_ns : ndarray of int64, shape (N,)
         Header stamps [ns].
     receive_ns : ndarray of int64, shape (N,)
@@ -137,7 +136,7 @@ def _bag_metadata(directory, verify):
     except (OSError, UnicodeDecodeError, yaml.YAMLError, KeyError, TypeError,
             AttributeError) as error:
         raise ValueError(f'bag {directory}: unreadable metadata.yaml ({error})') from None
-    metadata = _run_metadata(directory, custom_data)
+    metadata = read_run_metadata(directory, custom_data)
     if verify and 'storage_sha256' in metadata:
         storage = directory / Path(metadata.get('storage_file', '')).name
         try:
@@ -148,18 +147,6 @@ def _bag_metadata(directory, verify):
             raise ValueError(f'bag {directory}: {storage.name} does not match the SHA-256 '
                              f'recorded in {SIDECAR_NAME} (damaged or modified file)')
     return information, metadata
-
-
-def _run_metadata(directory, custom_data):
-    sidecar = directory / SIDECAR_NAME
-    try:
-        if sidecar.is_file():
-            return json.loads(sidecar.read_text(encoding='utf-8'))
-        if custom_data and CUSTOM_DATA_KEY in custom_data:
-            return json.loads(custom_data[CUSTOM_DATA_KEY])
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as error:
-        raise ValueError(f'bag {directory}: unreadable run metadata ({error})') from None
-    return {}
 
 
 def _info(information):
@@ -279,7 +266,7 @@ def _decode_vectorised(kind, msgtype, raws):
     values = np.ascontiguousarray(data[:, columns]).view('<f8').astype(float)
     sec = np.ascontiguousarray(data[:, 4:8]).view('<i4')[:, 0].astype(np.int64)
     nanosec = np.ascontiguousarray(data[:, 8:12]).view('<u4')[:, 0].astype(np.int64)
-    stamps = sec * 1_000_000_000 + nanosec
+    stamps = sec * NS + nanosec
     # Guard against a layout mistake: both ends must agree with full deserialization.
     for index in {0, len(raws) - 1}:
         msg = _TYPESTORE.deserialize_cdr(raws[index], msgtype)
@@ -313,7 +300,7 @@ def read_bag(path, required=REQUIRED_KINDS, topics=None, verify=True):
         Bag directory (or its ``.mcap`` file).
     required : iterable of str
         Kinds that must be present; other kinds of
-        :data:`~ship_dmd_forecast.bagio.schema.TOPICS` are read when present.
+        :data:`~ship_dmd_forecast.messages.TOPICS` are read when present.
     topics : dict, optional
         Topic name per kind, overriding the default names.
     verify : bool

@@ -41,17 +41,12 @@ import numpy as np
 from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
 from rosbags.typesys import get_typestore, Stores
 from scipy.interpolate import CubicSpline
-from ship_dmd_forecast.bagio.schema import FIELDS, RUDDER_JOINT, TOPICS
-from ship_dmd_forecast.variables import euler_from_quaternion
+from ship_dmd_forecast.bagio.metadata import CUSTOM_DATA_KEY, SIDECAR_NAME
+from ship_dmd_forecast.config import SAMPLES_PER_WAVE
+from ship_dmd_forecast.messages import euler_to_quaternion, FIELDS, NS, RUDDER_JOINT, TOPICS
 
 #: Header and receive stamps are simulated time plus this offset [ns].
 STAMP_EPOCH_NS = 0
-
-#: Name of the JSON metadata file inside every bag directory.
-SIDECAR_NAME = 'ship_dmd_forecast.json'
-
-#: ``custom_data`` key of metadata.yaml holding the same JSON text as the sidecar.
-CUSTOM_DATA_KEY = 'ship_dmd_forecast.metadata'
 
 #: Identifier of the sidecar layout; bump when its keys change.
 METADATA_FORMAT = 'ship_dmd_forecast.bag/1'
@@ -114,57 +109,7 @@ SEA_STATE_KEYS = ('sea_state', 'spectrum', 'hs_m', 'tp_s', 'gamma', 'heading_deg
                   'wave_period_s', 'wave_heading_deg', 'wave_direction_deg', 'wave_phase_rad',
                   'n_wave_components', 'waves')
 
-#: Samples per mean encounter period on the DMD grid (the paper's choice).
-SAMPLES_PER_WAVE = 32
-
 _TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
-
-
-def euler_to_quaternion(roll, pitch, yaw):
-    """
-    Convert REP 103 roll, pitch, yaw (intrinsic z-y'-x'') to unit quaternions.
-
-    Parameters
-    ----------
-    roll, pitch, yaw : array_like, shape (N,)
-        Euler angles [rad].
-
-    Returns
-    -------
-    ndarray, shape (N, 4)
-        Quaternions (x, y, z, w). Yaw is wrapped to (-pi, pi] first, so the sign of the
-        quaternion depends on the angles only, not on how many turns the yaw has made.
-
-    """
-    roll = np.asarray(roll, dtype=float)
-    pitch = np.asarray(pitch, dtype=float)
-    yaw = np.angle(np.exp(1j * np.asarray(yaw, dtype=float)))
-    cr, sr = np.cos(roll / 2), np.sin(roll / 2)
-    cp, sp = np.cos(pitch / 2), np.sin(pitch / 2)
-    cy, sy = np.cos(yaw / 2), np.sin(yaw / 2)
-    return np.stack((sr * cp * cy - cr * sp * sy,
-                     cr * sp * cy + sr * cp * sy,
-                     cr * cp * sy - sr * sp * cy,
-                     cr * cp * cy + sr * sp * sy), axis=-1)
-
-
-def quaternion_to_euler(quat):
-    """
-    Convert quaternions (x, y, z, w) to REP 103 roll, pitch, yaw.
-
-    Parameters
-    ----------
-    quat : array_like, shape (N, 4)
-        Quaternions (x, y, z, w), not necessarily normalised.
-
-    Returns
-    -------
-    ndarray, shape (N, 3)
-        Roll, pitch [rad] and yaw [rad] in (-pi, pi].
-
-    """
-    quat = np.asarray(quat, dtype=float)
-    return np.stack(euler_from_quaternion(*np.moveaxis(quat, -1, 0)), axis=-1)
 
 
 def _jsonable(value):
@@ -254,11 +199,11 @@ def _stamps(duration_ns, rate_hz, offset_s):
     """Return the stamps [ns, from simulated time 0] of one topic."""
     if not rate_hz > 0:
         raise ValueError(f'rates must be positive, got {rate_hz!r} Hz')
-    period_ns = 1e9 / rate_hz
+    period_ns = NS / rate_hz
     if abs(period_ns - round(period_ns)) > 1e-6:
         raise ValueError(f'rate {rate_hz} Hz has no whole-nanosecond period')
     period_ns = int(round(period_ns))
-    offset_ns = int(round(offset_s * 1e9))
+    offset_ns = int(round(offset_s * NS))
     if not 0 <= offset_ns < period_ns:
         raise ValueError(f'offset {offset_s} s must lie in [0, 1/rate) = [0, {1 / rate_hz}) s')
     count = (duration_ns - offset_ns) // period_ns + 1
@@ -301,7 +246,7 @@ class _Sampler:
 
 def _sample_topics(record, step, rates_hz, offsets_s):
     """Sample every topic; return {kind: (stamps [ns from 0], values dict)}."""
-    duration_ns = int(round(float(record.time[-1]) * 1e9))
+    duration_ns = int(round(float(record.time[-1]) * NS))
     sampler = _Sampler(record, step)
     topics = {}
     for kind in ('odometry', 'rudder', 'propeller'):
@@ -342,8 +287,8 @@ def _add_noise(topics, noise, seed):
 def _header(stamp_ns, frame_id):
     types = _TYPESTORE.types
     return types['std_msgs/msg/Header'](
-        stamp=types['builtin_interfaces/msg/Time'](sec=int(stamp_ns // 1_000_000_000),
-                                                   nanosec=int(stamp_ns % 1_000_000_000)),
+        stamp=types['builtin_interfaces/msg/Time'](sec=int(stamp_ns // NS),
+                                                   nanosec=int(stamp_ns % NS)),
         frame_id=frame_id)
 
 
@@ -488,7 +433,7 @@ def write_bag(record, path, rates_hz=None, noise=None, seed=0, offsets_s=None, n
     if not has_propeller:
         rates_hz.pop('propeller', None)
     offsets_s = dict(DEFAULT_OFFSETS_S, **(offsets_s or {}))
-    offsets_ns = {kind: int(round(offsets_s[kind] * 1e9)) for kind in rates_hz}
+    offsets_ns = {kind: int(round(offsets_s[kind] * NS)) for kind in rates_hz}
     if len(set(offsets_ns.values())) != len(offsets_ns):
         raise ValueError('every topic needs its own stamp offset')
 
@@ -560,7 +505,7 @@ def write_bag(record, path, rates_hz=None, noise=None, seed=0, offsets_s=None, n
                 stream = int(kinds[index])
                 _, stamps, messages = streams[stream]
                 message = next(messages)
-                stamp = int(message.header.stamp.sec) * 1_000_000_000 + \
+                stamp = int(message.header.stamp.sec) * NS + \
                     int(message.header.stamp.nanosec)
                 data = _TYPESTORE.serialize_cdr(message, TOPICS[streams[stream][0]][1])
                 writer.write(connections[stream], stamp, data)

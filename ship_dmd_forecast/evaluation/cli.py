@@ -10,11 +10,12 @@ Usage::
         [--samples 1001] [--seed 0] [--workers 2] [--scheduler tcp://host:port]
 
 (``ros2 run ship_dmd_forecast evaluate ...`` after ``colcon build``.) Bags are read and
-resampled with :func:`ship_dmd_forecast.grid.resample_bag`, the code the forecaster node
-uses. The output folder receives
+resampled with :func:`ship_dmd_forecast.bagio.resample.resample_bag`, the code the forecaster
+node uses; the parameter file is validated by the node's contract
+(:mod:`ship_dmd_forecast.config`). The output folder receives
 
 * ``study.csv``: the tidy table, one row per window and setup
-  (:func:`ship_dmd_forecast.evaluation.study.write_table`);
+  (:func:`ship_dmd_forecast.evaluation.table.write_table`);
 * ``summary.json``: medians, quartiles, best setups per NIW/NOW, baselines and the
   improvement of the best ADMD, metric consistency, modal analysis;
 * ``provenance.json``: bags (paths, SHA-256, run metadata), seed, design, versions;
@@ -35,7 +36,10 @@ import sys
 
 import numpy as np
 
-from . import study
+from .. import evaluation as study
+from ..bagio.metadata import describe, read_run_metadata
+from ..bagio.resample import resample_bag
+from ..config import SAMPLES_PER_WAVE, validate
 
 #: Parameters of the node's file that the study uses.
 _CONFIG_KEYS = ('variables', 'samples_per_wave', 'encounter_period', 'te_variable',
@@ -62,7 +66,8 @@ def read_config(path):
     Raises
     ------
     ValueError
-        If the file is missing, is not YAML, or has no ``variables`` list.
+        If the file is missing, is not YAML, has no ``variables`` list, or holds a value
+        the forecaster's contract rejects (:func:`ship_dmd_forecast.config.validate`).
 
     """
     import yaml
@@ -93,6 +98,9 @@ def read_config(path):
     if not isinstance(variables, list) or not variables or \
             not all(isinstance(v, str) for v in variables):
         raise ValueError(f'config {path}: "variables" must be a non-empty list of names')
+    reason = validate(config)
+    if reason:
+        raise ValueError(f'config {path}: {reason}')
     if not config.get('encounter_period'):
         config['encounter_period'] = None
     return config
@@ -104,19 +112,6 @@ def _sha256(path):
         for block in iter(lambda: stream.read(1 << 20), b''):
             digest.update(block)
     return digest.hexdigest()
-
-
-def _sidecar(directory):
-    """Return the bag's sidecar JSON run metadata (``*.json`` beside the bag), or {}."""
-    for candidate in sorted(directory.glob('*.json')):
-        try:
-            data = json.loads(candidate.read_text(encoding='utf-8'))
-        except (OSError, ValueError):
-            continue
-        if isinstance(data, dict):
-            return {'file': candidate.name, 'run': data.get('run'), 'case': data.get('case'),
-                    'noise': data.get('noise')}
-    return {}
 
 
 def load_bag(path, config, samples_per_wave=None):
@@ -144,12 +139,11 @@ def load_bag(path, config, samples_per_wave=None):
         or yields no grid samples.
 
     """
-    from ..grid import resample_bag
     path = pathlib.Path(path)
     if not path.exists():
         raise ValueError(f'bag not found: {path}')
     spw = int(samples_per_wave or config.get('samples_per_wave') or
-              study.DEFAULT_SAMPLES_PER_WAVE)
+              SAMPLES_PER_WAVE)
     kwargs = {}
     if config.get('max_gap_s'):
         kwargs['max_gap_s'] = float(config['max_gap_s'])
@@ -177,7 +171,7 @@ def load_bag(path, config, samples_per_wave=None):
         'bag': str(path.resolve()),
         'storage': [{'file': f.name, 'bytes': f.stat().st_size, 'sha256': _sha256(f)}
                     for f in mcaps],
-        'sidecar': _sidecar(directory),
+        'sidecar': describe(directory, read_run_metadata(directory)),
         'grid_samples_total': int(values.shape[0]),
         'grid_samples_used': int(keep.sum()),
         'rejected': dict(getattr(grid, 'rejected', {}) or {}),
@@ -259,17 +253,14 @@ def main(argv=None):
     if '--ros-args' in argv:            # tolerate ``ros2 run`` remappings
         argv = argv[:argv.index('--ros-args')]
     args = _parser().parse_args(argv)
-    try:
-        return _run(args, argv)
-    except ValueError as error:
-        print(f'evaluate: error: {error}', file=sys.stderr)
-        return 2
+    from ..executable import run_main
+    return run_main('evaluate: error', lambda _: _run(args, argv), argv)
 
 
 def _run(args, argv):
     started = datetime.datetime.now(datetime.timezone.utc)
     config = read_config(args.config)
-    spw = int(config.get('samples_per_wave') or study.DEFAULT_SAMPLES_PER_WAVE)
+    spw = int(config.get('samples_per_wave') or SAMPLES_PER_WAVE)
     design = study.StudyDesign(niw=args.niw, now=args.now, nde=args.nde, nts=args.nts,
                                samples=args.samples, seed=args.seed, samples_per_wave=spw,
                                hankel_shifts=args.hankel_shifts,

@@ -17,7 +17,7 @@ Per series (bag) ``figures/<bag>/``:
    longest NOW, same NIW for both), standardised variables, time in encounter periods,
    per-variable NRMSE in the titles.
 5. ``fig5_xcorr.png``: per variable, the maximum past/future cross-correlation
-   (:func:`study.max_cross_correlation`) versus NRMSE for DMD and the best ADMD, with the
+   (:func:`.design.max_cross_correlation`) versus NRMSE for DMD and the best ADMD, with the
    Pearson correlation of each cloud.
 6. ``fig6a_modes.png`` (complex frequencies per mode rank with inter-quartile bands, and
    participation versus frequency) and ``fig6b_shapes.png`` (median magnitude of every
@@ -28,7 +28,7 @@ import pathlib
 
 import numpy as np
 
-from . import study
+from .results import DMD, window_scores
 
 
 def _pyplot():
@@ -65,8 +65,7 @@ def figure_dmd_medians(plt, bag, design, path):
               'r': 'R (higher is better)', 'aam': 'AAM (higher is better)'}
     for ax, metric in zip(axes, ('nrmse', 'nammae', 'r', 'aam')):
         for now in design.now:
-            medians = [np.nanmedian(study.window_scores(bag, (study.DMD, niw, 0, 0), now,
-                                                        design, metric))
+            medians = [np.nanmedian(window_scores(bag, (DMD, niw, 0, 0), now, design, metric))
                        for niw in design.niw]
             ax.plot(range(len(design.niw)), medians, marker='o', label=f'NOW = {now}')
         ax.set_xticks(range(len(design.niw)), [str(n) for n in design.niw])
@@ -86,7 +85,7 @@ def _boxes(plt, bag, design, now, levels, key_of, label_of, title, path):
     colours = plt.cm.viridis(np.linspace(0.05, 0.9, len(levels)))
     handles = []
     for j, level in enumerate(levels):
-        data = [study.window_scores(bag, key_of(niw, level), now, design)
+        data = [window_scores(bag, key_of(niw, level), now, design)
                 for niw in design.niw]
         data = [d[np.isfinite(d)] for d in data]
         positions = np.arange(len(design.niw)) + (j - (len(levels) - 1) / 2) * width
@@ -111,13 +110,13 @@ def figure_boxplots(plt, bag, design, paths):
     now = _horizon(design)
     written = []
     if 0 in design.nts:
-        _boxes(plt, bag, design, now, design.nde, lambda niw, nde: (study.DMD, niw, nde, 0),
+        _boxes(plt, bag, design, now, design.nde, lambda niw, nde: (DMD, niw, nde, 0),
                lambda nde: f'NDE = {nde}',
                f'{bag.series.label}: ADMD with derivatives (NTS = 0), whiskers 1.5 IQR',
                paths[0])
         written.append(paths[0])
     if 0 in design.nde:
-        _boxes(plt, bag, design, now, design.nts, lambda niw, nts: (study.DMD, niw, 0, nts),
+        _boxes(plt, bag, design, now, design.nts, lambda niw, nts: (DMD, niw, 0, nts),
                lambda nts: f'NTS = {nts}',
                f'{bag.series.label}: ADMD with time shifts (NDE = 0), whiskers 1.5 IQR',
                paths[1])
@@ -128,8 +127,8 @@ def figure_boxplots(plt, bag, design, paths):
 def figure_factorial(plt, bag, design, path):
     """Figure 3: median NRMSE over (NTS, NDE) per (NIW, NOW), best setup starred."""
     rows, cols = len(design.niw), len(design.now)
-    medians = np.array([[[[np.nanmedian(study.window_scores(bag, (study.DMD, niw, nde, nts),
-                                                            now, design))
+    medians = np.array([[[[np.nanmedian(window_scores(bag, (DMD, niw, nde, nts),
+                                                      now, design))
                            for nts in design.nts] for nde in design.nde]
                          for now in design.now] for niw in design.niw])
     finite = medians[np.isfinite(medians)]
@@ -204,8 +203,8 @@ def figure_example(plt, bag, design, setup, path, window=0):
     t_past = np.arange(-shown, 0) / spw
     t_future = np.arange(0, spw * now) / spw
     index = design.now.index(now)
-    dmd = bag.scores[(study.DMD, niw, 0, 0)][index, 0, window]
-    admd = bag.scores[(study.DMD, niw, nde, nts)][index, 0, window]
+    dmd = bag.scores[(DMD, niw, 0, 0)][index, 0, window]
+    admd = bag.scores[(DMD, niw, nde, nts)][index, 0, window]
     for i, name in enumerate(names):
         ax = axes.flat[i]
         ax.plot(t_past, data['past'][-shown:, i], color='black', lw=1.2, label='observed')
@@ -243,8 +242,8 @@ def figure_xcorr(plt, bag, design, setup, path):
                              squeeze=False)
     for i, name in enumerate(names):
         ax = axes.flat[i]
-        for key, colour, label in (((study.DMD, niw, 0, 0), 'tab:blue', 'DMD'),
-                                   ((study.DMD, niw, nde, nts), 'tab:orange',
+        for key, colour, label in (((DMD, niw, 0, 0), 'tab:blue', 'DMD'),
+                                   ((DMD, niw, nde, nts), 'tab:orange',
                                     f'ADMD ({nde}, {nts})')):
             nrmse = bag.scores[key][index, 0, :, i]
             keep = np.isfinite(nrmse) & np.isfinite(xcorr[:, i])

@@ -229,7 +229,7 @@ def plot(args):
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
-    from ship_dmd_forecast.grid import resample_bag
+    from ship_dmd_forecast.bagio.resample import resample_bag
     forecasts = read_forecasts(args.out)
     if not forecasts:
         print(f'record: no forecast in {args.out}', file=sys.stderr)

@@ -1,0 +1,73 @@
+# Copyright 2026 ship_dmd_forecast contributors
+# SPDX-License-Identifier: Apache-2.0
+"""Tidy table of a study (``study.csv``): one row per series, window, setup and horizon."""
+import numpy as np
+
+from .design import METRICS
+from .results import PERSISTENCE
+
+
+def table_columns(result):
+    """Column names of the tidy table (variables: union over series, in first-seen order)."""
+    names = []
+    for bag in result.bags:
+        names += [name for name in bag.series.names if name not in names]
+    head = ['bag', 'window', 'origin_index', 'origin_time_s', 'method', 'niw', 'now', 'nde',
+            'nts'] + list(METRICS)
+    per = [f'{metric}:{name}' for metric in METRICS + ('max_xcorr',) for name in names]
+    return head + per, names
+
+
+def write_table(result, path):
+    """
+    Write the tidy table: one row per window and setup, CSV.
+
+    Columns: ``bag, window, origin_index, origin_time_s, method, niw, now, nde, nts``, the
+    four metrics averaged over variables, then ``<metric>:<variable>`` per variable and
+    ``max_xcorr:<variable>`` (:func:`max_cross_correlation` of the NIW-wave past and the
+    NOW-wave future; empty for persistence). A variable absent from a series is empty.
+
+    Parameters
+    ----------
+    result : StudyResult
+        The study.
+    path : str or path-like
+        Output file.
+
+    Returns
+    -------
+    int
+        Number of data rows.
+
+    """
+    columns, names = table_columns(result)
+    rows = 0
+    with open(path, 'w', encoding='utf-8') as stream:
+        stream.write(','.join(columns) + '\n')
+        for bag in result.bags:
+            label = bag.series.label.replace(',', '_').replace('%', '%%')
+            index = {name: i for i, name in enumerate(bag.series.names)}
+            ident = np.column_stack((np.arange(len(bag.origins)), bag.origins,
+                                     bag.series.time[bag.origins]))
+            for key in sorted(bag.scores):
+                method, niw, nde, nts = key
+                for i, now in enumerate(result.design.now):
+                    per = bag.scores[key][i]                       # (4, B, n)
+                    blocks = [ident, per.mean(axis=-1).T]
+                    fmt = [f'{label},%d,%d,%.6f,{method},{niw},{now},{nde},{nts}',
+                           ','.join(['%.6g'] * len(METRICS))]
+                    xcorr = bag.xcorr.get((niw, now)) if method != PERSISTENCE else None
+                    for j in range(len(METRICS) + 1):
+                        present = []
+                        for name in names:
+                            if name not in index or (j == len(METRICS) and xcorr is None):
+                                fmt.append('')
+                                continue
+                            fmt.append('%.6g')
+                            source = xcorr if j == len(METRICS) else per[j]
+                            present.append(source[:, index[name]])
+                        if present:
+                            blocks.append(np.column_stack(present))
+                    np.savetxt(stream, np.hstack(blocks), fmt=','.join(fmt))
+                    rows += len(bag.origins)
+    return rows

@@ -1,0 +1,198 @@
+# Copyright 2026 ship_dmd_forecast contributors
+# SPDX-License-Identifier: Apache-2.0
+"""
+The message contract shared by the node, the bags and the offline study.
+
+Input topics and their ROS types, the flat field vector each message is reduced to, and the
+quaternion / Euler-angle conversion (REP 103) that turns an odometry orientation into roll,
+pitch and yaw. The same functions work on rclpy messages and on messages deserialized by
+rosbags, because both expose the ROS field names as attributes; nothing here imports ROS.
+"""
+import math
+
+import numpy as np
+
+#: Nanoseconds per second: stamps are integer nanoseconds throughout the package.
+NS = 1_000_000_000
+
+#: Default topic name and ROS type of each input kind.
+TOPICS = {
+    'odometry': ('/ship/odometry', 'nav_msgs/msg/Odometry'),
+    'rudder': ('/ship/rudder', 'sensor_msgs/msg/JointState'),
+    'propeller': ('/ship/propeller', 'geometry_msgs/msg/WrenchStamped'),
+}
+
+#: Field layout of the flat vector of each kind (SI units, radians, REP 103 axes).
+FIELDS = {
+    # pose in header.frame_id, twist in child_frame_id (base_link)
+    'odometry': ('x', 'y', 'z', 'qx', 'qy', 'qz', 'qw', 'u', 'v', 'w', 'p', 'q', 'r'),
+    'rudder': ('rudder',),
+    'propeller': ('thrust', 'torque'),
+}
+
+#: Joint name of the rudder in sensor_msgs/JointState.
+RUDDER_JOINT = 'rudder'
+
+
+def stamp_ns(msg):
+    """Return the header stamp of ``msg`` in integer nanoseconds."""
+    stamp = msg.header.stamp
+    return int(stamp.sec) * NS + int(stamp.nanosec)
+
+
+def fields_from_message(kind, msg):
+    """
+    Flatten one input message into the float vector of ``FIELDS[kind]``.
+
+    Parameters
+    ----------
+    kind : {'odometry', 'rudder', 'propeller'}
+        Input kind, see :data:`TOPICS`.
+    msg : message
+        An rclpy or rosbags message of the kind's type.
+
+    Returns
+    -------
+    ndarray, shape (len(FIELDS[kind]),)
+        The fields; non-finite values are returned as they are, for the caller to reject.
+
+    Raises
+    ------
+    ValueError
+        If ``kind`` is unknown, or a JointState has no ``rudder`` joint position.
+
+    """
+    if kind == 'odometry':
+        pose = msg.pose.pose
+        twist = msg.twist.twist
+        return np.array((pose.position.x, pose.position.y, pose.position.z,
+                         pose.orientation.x, pose.orientation.y, pose.orientation.z,
+                         pose.orientation.w,
+                         twist.linear.x, twist.linear.y, twist.linear.z,
+                         twist.angular.x, twist.angular.y, twist.angular.z), dtype=float)
+    if kind == 'rudder':
+        names = list(msg.name)
+        if RUDDER_JOINT not in names:
+            raise ValueError(f'JointState has no {RUDDER_JOINT!r} joint (names: {names})')
+        index = names.index(RUDDER_JOINT)
+        if index >= len(msg.position):
+            raise ValueError('JointState has no position for the rudder joint')
+        return np.array((msg.position[index],), dtype=float)
+    if kind == 'propeller':
+        wrench = msg.wrench
+        return np.array((wrench.force.x, wrench.torque.x), dtype=float)
+    raise ValueError(f'unknown input kind {kind!r}; expected one of {sorted(TOPICS)}')
+
+
+class ScalarMath:
+    """Scalar functions (one message at a time, the node's hot path)."""
+
+    sin = staticmethod(math.sin)
+    cos = staticmethod(math.cos)
+    atan2 = staticmethod(math.atan2)
+    asin = staticmethod(math.asin)
+    hypot = staticmethod(math.hypot)
+    sqrt = staticmethod(math.sqrt)
+
+    @staticmethod
+    def clip(value, low, high):
+        """Clip ``value`` to [low, high]."""
+        return min(max(value, low), high)
+
+    @staticmethod
+    def positive_or_one(value):
+        """Return ``value`` where positive, else 1."""
+        return value if value > 0.0 else 1.0
+
+
+class ArrayMath:
+    """Vectorised functions (many messages at once, offline)."""
+
+    sin = staticmethod(np.sin)
+    cos = staticmethod(np.cos)
+    atan2 = staticmethod(np.arctan2)
+    asin = staticmethod(np.arcsin)
+    hypot = staticmethod(np.hypot)
+    sqrt = staticmethod(np.sqrt)
+    clip = staticmethod(np.clip)
+
+    @staticmethod
+    def positive_or_one(value):
+        """Return ``value`` where positive, else 1."""
+        return np.where(value > 0.0, value, 1.0)
+
+
+def euler_angles(qx, qy, qz, qw, xp):
+    """Roll, pitch, yaw of a quaternion (normalised here), with function set ``xp``."""
+    norm = xp.positive_or_one(xp.sqrt(qx * qx + qy * qy + qz * qz + qw * qw))
+    qx, qy, qz, qw = qx / norm, qy / norm, qz / norm, qw / norm
+    roll = xp.atan2(2.0 * (qw * qx + qy * qz), 1.0 - 2.0 * (qx * qx + qy * qy))
+    pitch = xp.asin(xp.clip(2.0 * (qw * qy - qz * qx), -1.0, 1.0))
+    yaw = xp.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+    return roll, pitch, yaw
+
+
+def euler_from_quaternion(qx, qy, qz, qw):
+    """
+    Return roll, pitch, yaw [rad] of quaternions, REP 103 intrinsic z-y'-x''.
+
+    Parameters
+    ----------
+    qx, qy, qz, qw : array_like
+        Components of quaternions (vector part first); they are normalised first.
+
+    Returns
+    -------
+    roll, pitch, yaw : ndarray
+        Roll and yaw in (-pi, pi], pitch in [-pi/2, pi/2].
+
+    """
+    qx, qy, qz, qw = (np.asarray(a, dtype=float) for a in (qx, qy, qz, qw))
+    return euler_angles(qx, qy, qz, qw, ArrayMath)
+
+
+def euler_to_quaternion(roll, pitch, yaw):
+    """
+    Convert REP 103 roll, pitch, yaw (intrinsic z-y'-x'') to unit quaternions.
+
+    Parameters
+    ----------
+    roll, pitch, yaw : array_like, shape (N,)
+        Euler angles [rad].
+
+    Returns
+    -------
+    ndarray, shape (N, 4)
+        Quaternions (x, y, z, w). Yaw is wrapped to (-pi, pi] first, so the sign of the
+        quaternion depends on the angles only, not on how many turns the yaw has made.
+
+    """
+    roll = np.asarray(roll, dtype=float)
+    pitch = np.asarray(pitch, dtype=float)
+    yaw = np.angle(np.exp(1j * np.asarray(yaw, dtype=float)))
+    cr, sr = np.cos(roll / 2), np.sin(roll / 2)
+    cp, sp = np.cos(pitch / 2), np.sin(pitch / 2)
+    cy, sy = np.cos(yaw / 2), np.sin(yaw / 2)
+    return np.stack((sr * cp * cy - cr * sp * sy,
+                     cr * sp * cy + sr * cp * sy,
+                     cr * cp * sy - sr * sp * cy,
+                     cr * cp * cy + sr * sp * sy), axis=-1)
+
+
+def quaternion_to_euler(quat):
+    """
+    Convert quaternions (x, y, z, w) to REP 103 roll, pitch, yaw.
+
+    Parameters
+    ----------
+    quat : array_like, shape (N, 4)
+        Quaternions (x, y, z, w), not necessarily normalised.
+
+    Returns
+    -------
+    ndarray, shape (N, 3)
+        Roll, pitch [rad] and yaw [rad] in (-pi, pi].
+
+    """
+    quat = np.asarray(quat, dtype=float)
+    return np.stack(euler_from_quaternion(*np.moveaxis(quat, -1, 0)), axis=-1)

@@ -1,0 +1,118 @@
+# Copyright 2026 ship_dmd_forecast contributors
+# SPDX-License-Identifier: Apache-2.0
+"""
+Live skill of the online forecaster: its earlier forecasts scored against what followed.
+
+Used by :class:`ship_dmd_forecast.engine.ForecastEngine`; the node reports it in
+``/diagnostics``.
+"""
+import math
+
+import numpy as np
+from ship_dmd_forecast.metrics import nrmse
+
+
+class ForecastSkill:
+    """
+    Live skill: NRMSE of earlier forecasts against what was then observed.
+
+    Each forecast registered with :meth:`add` is compared, row by row, with the grid rows
+    that arrive afterwards (:meth:`observe`). When all its steps have been observed, its
+    NRMSE (:func:`ship_dmd_forecast.metrics.nrmse`, averaged over variables) is computed for
+    every horizon of ``k = 1 .. waves`` encounter waves, over the first ``k`` waves of the
+    forecast and normalised by the standard deviation of the observation over the same
+    span: entry ``k - 1`` is the paper's NRMSE for ``NOW = k``. A variable constant over the
+    span (infinite NRMSE unless forecast exactly) is left out of that average.
+    :attr:`skill` is the mean over the last ``window`` completed forecasts. Storage is
+    allocated once.
+
+    Parameters
+    ----------
+    steps : int
+        Forecast length in grid steps.
+    n : int
+        Variables.
+    samples_per_wave : int
+        Grid steps per encounter wave.
+    max_pending : int
+        Forecasts that can be awaiting observation at once.
+    window : int
+        Completed forecasts averaged in :attr:`skill`.
+
+    """
+
+    def __init__(self, steps, n, samples_per_wave, max_pending, window=10):
+        """Set up; see the class documentation for the parameters."""
+        self.steps = int(steps)
+        self.n = int(n)
+        self.samples_per_wave = int(samples_per_wave)
+        self.waves = int(math.ceil(self.steps / self.samples_per_wave))
+        self._forecast = np.zeros((max_pending, self.steps, self.n))
+        self._observed = np.zeros((max_pending, self.steps, self.n))
+        self._first = np.full(max_pending, -1, dtype=np.int64)
+        self._history = np.full((window, self.waves), np.nan)
+        self._history_pos = 0
+        self.completed = 0
+        self.dropped = 0
+        self.segment = None
+
+    def reset(self):
+        """Drop pending forecasts (after a grid reset or re-grid); keep the history."""
+        self.dropped += int(np.count_nonzero(self._first >= 0))
+        self._first[:] = -1
+
+    def add(self, first_index, forecast, segment=None):
+        """Register a forecast whose first row is grid row ``first_index``."""
+        if segment != self.segment:
+            self.reset()
+            self.segment = segment
+        free = np.flatnonzero(self._first < 0)
+        if free.size == 0:
+            oldest = int(np.argmin(self._first))
+            self._first[oldest] = -1
+            self.dropped += 1
+            free = np.array([oldest])
+        slot = int(free[0])
+        self._forecast[slot] = forecast
+        self._first[slot] = first_index
+
+    def observe(self, index, row, segment=None):
+        """Compare grid row ``index`` with the pending forecasts covering it."""
+        if segment != self.segment:
+            self.reset()
+            self.segment = segment
+            return
+        for slot in np.flatnonzero(self._first >= 0):
+            offset = index - int(self._first[slot])
+            if 0 <= offset < self.steps:
+                self._observed[slot, offset] = row
+                if offset == self.steps - 1:
+                    self._complete(int(slot))
+
+    def _complete(self, slot):
+        spw = self.samples_per_wave
+        scores = np.full(self.waves, np.nan)
+        for wave in range(self.waves):
+            pred = self._forecast[slot, :(wave + 1) * spw]
+            true = self._observed[slot, :(wave + 1) * spw]
+            if len(pred) >= 2:
+                per_variable = nrmse(pred, true)
+                finite = per_variable[np.isfinite(per_variable)]
+                if finite.size:
+                    scores[wave] = float(finite.mean())
+        self._history[self._history_pos] = scores
+        self._history_pos = (self._history_pos + 1) % len(self._history)
+        self.completed += 1
+        self._first[slot] = -1
+
+    @property
+    def skill(self):
+        """Mean NRMSE per horizon (1 .. waves waves) of the last forecasts (NaN if none)."""
+        done = self._history[np.isfinite(self._history).any(axis=1)]
+        out = np.full(self.waves, np.nan)
+        for wave in range(self.waves):
+            column = done[:, wave]
+            column = column[np.isfinite(column)]
+            if column.size:
+                out[wave] = float(column.mean())
+        return out
