@@ -1,0 +1,186 @@
+# Copyright 2026 ship_dmd_forecast contributors
+# SPDX-License-Identifier: Apache-2.0
+"""The ROS-free online forecaster: reconfiguration, re-gridding, faults and health (no rclpy)."""
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from ship_dmd_forecast.admd import ADMD
+from ship_dmd_forecast.engine import ERROR, ForecastEngine, OK, WARN
+
+NS = 1_000_000_000
+VARIABLES = ['heave', 'pitch', 'rudder']
+
+
+def odometry(t, period):
+    """Odometry fields at ``t`` [s]: heave and pitch oscillating with ``period`` [s]."""
+    phase = 2.0 * math.pi * t / period
+    pitch = 0.05 * math.sin(phase + 0.3)
+    return [0.0, 0.0, math.sin(phase) + 0.2 * math.sin(2.0 * phase),
+            0.0, math.sin(pitch / 2.0), 0.0, math.cos(pitch / 2.0),
+            1.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+
+
+def messages(start_s, end_s, period, odometry_hz=20.0, rudder_hz=10.0):
+    """Yield (kind, stamp [ns], fields) in stamp order for ``[start_s, end_s)``."""
+    out = []
+    for k in range(int(round((end_s - start_s) * odometry_hz))):
+        t = start_s + k / odometry_hz
+        out.append(('odometry', int(round(t * NS)), odometry(t, period)))
+    for k in range(int(round((end_s - start_s) * rudder_hz))):
+        t = start_s + k / rudder_hz
+        out.append(('rudder', int(round(t * NS)), [0.1 * math.cos(2.0 * math.pi * t / period)]))
+    out.sort(key=lambda m: (m[1], m[0]))
+    return out
+
+
+def feed(engine, items, results=None):
+    """Push messages; collect the forecasts into ``results``."""
+    for kind, stamp, fields in items:
+        engine.push(kind, stamp, fields,
+                    on_forecast=None if results is None else results.append)
+
+
+def make(**config):
+    """Return an engine for the synthetic record (T_e 2 s unless estimated)."""
+    base = {'variables': VARIABLES, 'niw': 2, 'nde': 0, 'nts': 2, 'now': 1,
+            'encounter_period': 2.0, 'max_gap_s': 0.5}
+    base.update(config)
+    return ForecastEngine(base)
+
+
+def values(report):
+    """Return a health report's key-value pairs as a dict."""
+    return dict(report.values)
+
+
+def test_the_engine_imports_no_ros():
+    """Config and engine import, and an engine runs, where rclpy cannot be imported."""
+    code = ("import sys; sys.modules['rclpy'] = None; "
+            'import ship_dmd_forecast.config, ship_dmd_forecast.engine; '
+            "ship_dmd_forecast.engine.ForecastEngine({'niw': 1}).warm_up()")
+    done = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                          timeout=120)
+    assert done.returncode == 0, done.stderr
+
+
+def test_forecasts_equal_admd_on_the_held_window():
+    """Each forecast is ADMD's on the ring window the engine held at that refit."""
+    engine = make()
+    windows = []
+    model = engine.model
+    fit = model.fit
+
+    def keep(snapshots, dt):
+        """Record the window, then fit."""
+        windows.append((np.array(snapshots), dt))
+        return fit(snapshots, dt)
+
+    model.fit = keep
+    results = []
+    feed(engine, messages(0.0, 20.0, 2.0), results)
+    assert len(results) >= 5
+    for result, (window, dt) in zip(results, windows):
+        assert window.shape == (2 * 32 + 2, 3) and dt == 2.0 / 32
+        expected = ADMD(nde=0, nts=2).fit(window, dt).forecast(32)
+        np.testing.assert_allclose(result.values, expected, rtol=0, atol=1e-12)
+    stamps = [r.stamp_ns for r in results]
+    np.testing.assert_allclose(np.diff(stamps), 32 * 2.0 / 32 * NS, atol=1)   # every wave
+
+
+def test_reconfigure_rebuilds_only_what_a_change_needs():
+    """Model changes keep the buffer; grid changes empty it; invalid ones change nothing."""
+    engine = make()
+    feed(engine, messages(0.0, 10.0, 2.0))
+    rows = engine.grid.ring.count
+    assert rows == engine.window_length
+    assert engine.reconfigure({'now': 2, 'nts': 4}) == {'model'}
+    assert engine.steps == 64 and engine.window_length == 2 * 32 + 4
+    assert engine.grid.ring.count == rows     # kept (capacity grew; refills from new rows)
+    assert engine.reconfigure({'odometry_topic': '/other/odometry'}) == {'inputs'}
+    assert engine.reconfigure({'now': 2}) == set()          # unchanged value: nothing
+    with pytest.raises(ValueError, match='nde must be an integer in 0..4'):
+        engine.reconfigure({'nde': 9, 'now': 3})
+    assert engine.config['nde'] == 0 and engine.config['now'] == 2
+    engine.grid.rejected['duplicate'] = 7
+    assert engine.reconfigure({'variables': ['heave', 'roll']}) == {'grid', 'model'}
+    assert engine.grid.ring.count == 0 and engine.names == ('heave', 'roll')
+    assert engine.grid.rejected['duplicate'] == 7      # counters survive a restart
+    assert engine.kinds == ('odometry',)
+    with pytest.raises(ValueError, match='unknown parameter'):
+        ForecastEngine({'nwi': 8})
+
+
+def test_regrids_when_the_encounter_period_estimate_moves():
+    """An estimated T_e that moves beyond te_tolerance re-grids and forecasting continues."""
+    engine = make(encounter_period=0.0, te_smoothing=4)
+    results = []
+    feed(engine, messages(0.0, 40.0, 2.0), results)
+    assert engine.encounter_period == pytest.approx(2.0, rel=0.02)
+    published = engine.published
+    assert published > 0
+    segment = engine.grid.segment
+    feed(engine, messages(40.0, 90.0, 2.5), results)
+    assert engine.encounter_period == pytest.approx(2.5, rel=0.02)
+    assert engine.grid.dt == pytest.approx(engine.encounter_period / 32)
+    assert engine.grid.segment > segment                 # re-gridded ...
+    assert sum(engine.grid.resets.values()) == 0         # ... without a reset
+    assert engine.published > published + 10
+    assert results[-1].dt == engine.grid.dt
+    report = engine.status()
+    assert float(values(report)['encounter_period_s']) == pytest.approx(2.5, rel=0.02)
+
+
+def test_faults_are_counted_and_reported():
+    """Rejections, resets, fit failures and silence show in the health report."""
+    engine = make()
+    report = engine.status(now=0.0)
+    assert report.level == WARN and 'warming up: buffer 0 % full' in report.message
+    items = messages(0.0, 12.0, 2.0)
+    feed(engine, items)
+    report = engine.status()
+    assert report.level == OK, report.message
+    assert report.message == 'forecasting' and report.buffer_fill == 1.0
+    assert values(report)['skill_nrmse_now_1'] != 'n/a'
+    kind, stamp, fields = items[-1]
+    assert engine.push('odometry', stamp + 1000, [math.nan] * 13) == 'nonfinite'
+    assert engine.push(kind, stamp, fields) == 'duplicate'
+    engine.reject_malformed('rudder')
+    report = engine.status()
+    v = values(report)
+    assert report.level == WARN
+    assert (v['rejected_nonfinite'], v['rejected_duplicate'], v['rejected_malformed']) == \
+        ('1', '1', '1')
+    assert 'rejected samples: malformed 1, nonfinite 1, duplicate 1' in report.message
+    assert engine.status().level == OK          # counts are reported once
+    feed(engine, messages(15.0, 30.0, 2.0))     # 3 s of silence: a gap reset, then resumes
+    report = engine.status()
+    assert values(report)['reset_gap'] == '1' and 'grid reset: gap 1' in report.message
+    assert engine.published > 0
+
+    def failing(snapshots, dt):
+        """Stand in for a fit that fails."""
+        raise ValueError('singular window')
+
+    engine.model.fit = failing
+    feed(engine, messages(30.0, 33.0, 2.0))
+    report = engine.status()
+    assert report.level == ERROR and 'fit failed: singular window' in report.message
+    assert int(values(report)['fit_failures']) > 0
+    report = engine.status({'odometry': '/ship/odometry'}, now=engine._last_status + 60.0)
+    assert 'stale input: /ship/odometry silent for' in report.message
+    assert 'input_rate_hz /ship/odometry' in values(report)
+
+
+def test_latency_summary():
+    """Median and 99th percentile of the recorded latencies."""
+    engine = make()
+    assert all(math.isnan(x) for x in engine.latency_summary())
+    for k in range(100):
+        engine.record_latency(0.002 + k * 1e-5, 0.001)
+    total_median, total_p99, fit_median, _ = engine.latency_summary()
+    assert total_median == pytest.approx(np.median(0.002 + np.arange(100) * 1e-5))
+    assert total_p99 == pytest.approx(np.percentile(0.002 + np.arange(100) * 1e-5, 99))
+    assert fit_median == 0.001
