@@ -5,7 +5,7 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 ISOLATE := scripts/isolated.sh
 
-.PHONY: venv build demo test lint bags figures bench bench-node bench-study clean
+.PHONY: venv build demo test lint bags hydro figures bench bench-node bench-study bench-load clean
 
 $(VENV)/.installed: requirements.txt requirements-dev.txt setup.py
 	test -x $(PY) || $(PYTHON_BASE) -m venv $(VENV)
@@ -25,14 +25,22 @@ build: install/.built
 demo: build
 	$(ISOLATE) scripts/demo.sh
 
+# The fault tests kill DDS participants with SIGKILL, which leaves Fast DDS shared-memory
+# ports behind; the suite uses UDPv4 on the loopback of its own network namespace instead.
 test: build
-	$(ISOLATE) $(PY) -m pytest -q test
+	FASTDDS_BUILTIN_TRANSPORTS=UDPv4 $(ISOLATE) $(PY) -m pytest -q test
 
 lint: venv
 	$(PY) -m pytest -q test/test_flake8.py test/test_pep257.py test/test_copyright.py
 
 bags: venv
 	$(PY) -m ship_dmd_forecast.bagio.make_bags --out bags
+
+# BEM tables (ship_dmd_forecast/simulation/data/*.json) with capytaine, a data-generation extra
+# that neither the package nor the tests need; about a minute on one core.
+hydro: venv
+	$(PY) -c 'import capytaine' 2>/dev/null || $(PY) -m pip install --disable-pip-version-check -q capytaine==3.0.0
+	nice $(PY) -m ship_dmd_forecast.simulation.bem
 
 figures: venv
 	$(PY) -m ship_dmd_forecast.bagio.overview --bags bags --out docs/data
@@ -43,8 +51,12 @@ bench: venv
 bench-node: build
 	$(ISOLATE) $(PY) bench/bench_node.py
 
+bench-load: build
+	$(ISOLATE) $(PY) bench/bench_load.py
+
 bench-study: venv
 	$(PY) bench/bench_study.py
+	$(PY) bench/bench_study.py --bag bags/kcs_turning_circle --config config/kcs.yaml
 
 clean:
 	rm -rf build install log results

@@ -19,8 +19,9 @@ setup(
     ],
     install_requires=['setuptools', 'numpy', 'scipy', 'mcap', 'mcap-ros2-support', 'rosbags'],
     extras_require={
-        'test': ['pytest', 'pydmd'],
+        'test': ['pytest', 'pydmd', 'shipmmg==0.0.11'],
         'report': ['matplotlib'],
+        'hydro': ['capytaine==3.0.0'],
         'distributed': ['dask[distributed]'],
     },
     zip_safe=True,
@@ -36,6 +37,8 @@ setup(
             'roll_monitor = ship_dmd_forecast.ros.roll_monitor:main',
             'evaluate = ship_dmd_forecast.evaluation.cli:main',
             'make_bags = ship_dmd_forecast.bagio.make_bags:main',
+            'reindex = ship_dmd_forecast.bagio.reindex:main',
+            'convert = ship_dmd_forecast.bagio.convert:main',
         ],
     },
 )

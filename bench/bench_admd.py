@@ -1,15 +1,29 @@
 # Copyright 2026 ship_dmd_forecast contributors
 # SPDX-License-Identifier: Apache-2.0
 """
-Fit + 128-step forecast per window: ship_dmd_forecast.ADMD against PyDMD in the same run.
+Single refit (fit + 128-step forecast) against its LAPACK floor and PyDMD, interleaved.
 
-PyDMD has no derivative augmentation, so for NDE > 0 it runs the pure-delay model with
-``max(NTS, NDE + 1)`` shifts, which gives the same forecast (the structural identity of
-:mod:`ship_dmd_forecast.admd`; the printed ``max rel diff`` checks it on every setup).
-Both get the same standardised windows and unstabilised eigenvalues, so they do the same
-work. Prints medians per call and the ratio; ``--profile`` adds where ADMD's time goes.
+For every setup (NIW, NDE, NTS) and n variables, each window is run in turn (order rotated
+from window to window, all in this process, one BLAS thread) by:
 
-Usage: ``python bench/bench_admd.py [--windows 60] [--profile]``.
+* ``ADMD``: :class:`ship_dmd_forecast.admd.ADMD` configured once (``--stabilize``, the
+  paper's by default), ``fit(window, dt).forecast(128)``;
+* ``floor``: the LAPACK calls of the same sizes on the same data, a thin QR of the training
+  matrix ADMD regresses (the pure-delay matrix where the structural identity holds) plus a
+  full ``eig`` of its operator, i.e. the paper's method without any other work;
+* ``PyDMD``: ``HankelDMD(d=max(NTS, NDE+1)+1, svd_rank=-1, exact=True, opt=-1)`` (``DMD``
+  for NDE = NTS = 0) on the same standardised window, eigenvalues stabilised as
+  ``--stabilize`` asks and the horizon reconstructed. PyDMD has no derivative
+  augmentation; for NDE > 0 its delay model gives the same forecast (structural identity
+  of :mod:`ship_dmd_forecast.admd`; ``max rel diff`` checks it on every setup).
+
+Printed per setup: medians per call [us], ``ADMD / floor`` and ``PyDMD / ADMD`` (the
+medians of the per-round ratios over ``--rounds`` rounds), the batched
+:func:`ship_dmd_forecast.admd.forecast_windows` per window, and the largest relative
+difference to PyDMD. ``--profile`` adds where ADMD's (8, 2, 2), n = 7 time goes.
+
+Usage: ``make bench`` or ``python bench/bench_admd.py [--windows 40] [--rounds 3]
+[--stabilize paper|none|clip] [--profile]``.
 """
 import argparse
 import cProfile
@@ -19,12 +33,13 @@ import statistics
 import time
 import warnings
 
-# One BLAS thread for both libraries: small matrices, and threads only contend on 2 cores.
+# One BLAS thread for all: small matrices, and threads only contend on 2 cores.
 os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
 
 import numpy as np  # noqa: E402  (after the thread setting)
 
-from ship_dmd_forecast.admd import ADMD, forecast_windows  # noqa: E402, I100
+from ship_dmd_forecast.admd import _options, _standardise, _state  # noqa: E402, I100
+from ship_dmd_forecast.admd import ADMD, forecast_windows  # noqa: E402
 
 SETUPS = ((8, 0, 0), (8, 2, 2), (8, 4, 2), (4, 0, 8), (8, 0, 16))   # (NIW, NDE, NTS)
 SAMPLES_PER_WAVE = 32
@@ -51,25 +66,31 @@ def windows_of(series, niw, nde, nts, count, seed):
     return np.stack([series[s:s + length] for s in starts])
 
 
-def time_calls(function, windows):
-    """Return per-call wall times [s] and the results of ``function`` on every window."""
-    function(windows[0])
-    times, results = [], []
-    for window in windows:
-        start = time.perf_counter()
-        results.append(function(window))
-        times.append(time.perf_counter() - start)
-    return times, results
-
-
-def admd_call(nde, nts):
+def admd_call(nde, nts, stabilize):
     """Return one ADMD fit + forecast per window, configured once."""
-    model = ADMD(nde=nde, nts=nts, stabilize=False)
+    model = ADMD(nde=nde, nts=nts, stabilize=stabilize)
     return lambda window: model.fit(window, DT).forecast(STEPS)
 
 
-def pydmd_call(nde, nts):
-    """Return a PyDMD HankelDMD call doing the same work on the same standardised window."""
+def floor_inputs(window, nde, nts):
+    """Return the training matrix ADMD regresses and its operator (the floor's inputs)."""
+    options = _options(nde, nts, 'paper', True, True, None, 0.0, 1, None)
+    xs, _, _ = _standardise(window[None], options.history)
+    state, _ = _state(xs, DT, nde, nts, True)
+    before, after = state[0, :-1], state[0, 1:]
+    operator = np.linalg.lstsq(before, after, rcond=None)[0].T
+    return np.ascontiguousarray(before), operator
+
+
+def floor_call(inputs):
+    """Run the LAPACK floor: thin QR of the training matrix and ``eig`` of the operator."""
+    before, operator = inputs
+    np.linalg.qr(before)
+    return np.linalg.eig(operator)
+
+
+def pydmd_call(nde, nts, stabilize):
+    """Return a PyDMD call doing the same work on the same standardised window."""
     from pydmd import DMD, HankelDMD
     history = max(nts, nde + 1 if nde > 0 else 0)
 
@@ -83,42 +104,67 @@ def pydmd_call(nde, nts):
         with warnings.catch_warnings():
             warnings.simplefilter('ignore')
             model.fit(((window - mean) / scale).T)
+            if stabilize in ('paper', True):
+                eigs = model.operator.eigenvalues
+                model.operator._eigenvalues = eigs / np.maximum(np.abs(eigs), 1.0)
             model.dmd_time['tend'] += STEPS * model.dmd_time['dt']
             return model.reconstructed_data.real.T[-STEPS:] * scale + mean
     return call
 
 
+def run_setup(series, niw, nde, nts, count, rounds, stabilize):
+    """Time ADMD, the floor and PyDMD interleaved; return the printed figures."""
+    windows = windows_of(series, niw, nde, nts, count, seed=niw + nde + nts)
+    inputs = [floor_inputs(w, nde, nts) for w in windows]
+    ours, theirs = admd_call(nde, nts, stabilize), pydmd_call(nde, nts, stabilize)
+    calls = (lambda i: ours(windows[i]), lambda i: floor_call(inputs[i]),
+             lambda i: theirs(windows[i]))
+    for call in calls:                                  # warm-up
+        call(0)
+    medians = []
+    for _ in range(rounds):
+        times = [[], [], []]
+        for i in range(count):
+            for k in range(3):
+                which = (i + k) % 3
+                start = time.perf_counter()
+                calls[which](i)
+                times[which].append(time.perf_counter() - start)
+        medians.append([statistics.median(t) for t in times])
+    admd_s, floor_s, pydmd_s = (statistics.median(m[k] for m in medians) for k in range(3))
+    to_floor = statistics.median(m[0] / m[1] for m in medians)
+    to_pydmd = statistics.median(m[2] / m[0] for m in medians)
+    start = time.perf_counter()
+    forecast_windows(windows, DT, STEPS, nde, nts, stabilize=stabilize)
+    batch_s = (time.perf_counter() - start) / count
+    diff = max(np.abs(ours(w) - theirs(w)).max() / np.abs(theirs(w)).max() for w in windows)
+    return admd_s, floor_s, to_floor, pydmd_s, to_pydmd, batch_s, diff
+
+
 def main():
     """Run the benchmark and print one line per setup."""
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[1])
-    parser.add_argument('--windows', type=int, default=60, help='windows per setup')
+    parser.add_argument('--windows', type=int, default=40, help='windows per setup')
+    parser.add_argument('--rounds', type=int, default=3, help='interleaved rounds')
+    parser.add_argument('--stabilize', default='paper', choices=('paper', 'none', 'clip'))
     parser.add_argument('--profile', action='store_true', help='profile ADMD (8, 2, 2), n = 7')
     args = parser.parse_args()
-    print(f'{"n":>3} {"NIW":>3} {"NDE":>3} {"NTS":>3} {"ADMD us":>9} {"batch us":>9} '
-          f'{"PyDMD us":>9} {"ratio":>6} {"max rel diff":>12}')
+    print(f'load average at start: {os.getloadavg()[0]:.2f}; stabilize={args.stabilize!r}, '
+          f'{args.windows} windows x {args.rounds} rounds, one BLAS thread')
+    print(f'{"n":>3} {"NIW":>3} {"NDE":>3} {"NTS":>3} {"ADMD us":>8} {"floor us":>8} '
+          f'{"/floor":>6} {"PyDMD us":>8} {"PyDMD/":>6} {"batch us":>8} {"max rel diff":>12}')
     for n in (7, 11):
         series = ship_like_series(6000, n, seed=n)
         for niw, nde, nts in SETUPS:
-            windows = windows_of(series, niw, nde, nts, args.windows, seed=niw + nde + nts)
-            ours_t, ours = time_calls(admd_call(nde, nts), windows)
-            theirs_t, theirs = time_calls(pydmd_call(nde, nts), windows)
-            start = time.perf_counter()
-            forecast_windows(windows, DT, STEPS, nde, nts, stabilize=False)
-            batch = (time.perf_counter() - start) / len(windows)
-            diff = max(np.abs(a - b).max() / np.abs(b).max() for a, b in zip(ours, theirs))
-            ours_median = statistics.median(ours_t)
-            theirs_median = statistics.median(theirs_t)
-            print(f'{n:>3} {niw:>3} {nde:>3} {nts:>3} {ours_median * 1e6:>9.0f} '
-                  f'{batch * 1e6:>9.0f} {theirs_median * 1e6:>9.0f} '
-                  f'{theirs_median / ours_median:>6.1f} {diff:>12.1e}', flush=True)
+            ours, floor, to_floor, pydmd, to_pydmd, batch, diff = run_setup(
+                series, niw, nde, nts, args.windows, args.rounds, args.stabilize)
+            print(f'{n:>3} {niw:>3} {nde:>3} {nts:>3} {ours * 1e6:>8.0f} {floor * 1e6:>8.0f} '
+                  f'{to_floor:>6.2f} {pydmd * 1e6:>8.0f} {to_pydmd:>6.1f} '
+                  f'{batch * 1e6:>8.0f} {diff:>12.1e}', flush=True)
+    print(f'load average at end: {os.getloadavg()[0]:.2f}')
     if args.profile:
-        # LAPACK floor: the eigendecomposition alone of the (8, 2, 2), n = 7 operator (28 x 28)
-        operators = np.random.default_rng(0).standard_normal((200, 28, 28))
-        eig_times, _ = time_calls(np.linalg.eig, operators)
-        print(f'np.linalg.eig of a 28 x 28 matrix alone: '
-              f'{statistics.median(eig_times) * 1e6:.0f} us (median)')
         windows = windows_of(ship_like_series(6000, 7, 7), 8, 2, 2, 400, 1)
-        call = admd_call(2, 2)
+        call = admd_call(2, 2, args.stabilize)
         profiler = cProfile.Profile()
         profiler.enable()
         for window in windows:

@@ -3,10 +3,12 @@
 """
 Benchmark of the default study against the same work done window by window with PyDMD.
 
-1. Reads a bag onto the grid (timed separately) and runs the whole default study (full
-   factorial NIW {1,2,4,8} x NOW {1,2,4} x NDE {0..4} x NTS {0,2,4,8,16}, 1001 windows,
-   baselines, cross-correlations, modal analysis) with the batched core and a local process
-   pool, exactly as ``evaluate`` does.
+1. Reads a bag onto the grid (timed separately) and runs, with the batched core and a local
+   process pool exactly as ``evaluate`` does: the ADMD grid alone (full factorial NIW
+   {1,2,4,8} x NOW {1,2,4} x NDE {0..4} x NTS {0,2,4,8,16}, 1001 windows, with the Hankel
+   and persistence baselines, cross-correlations and modal analysis; ``--methods admd
+   hankel persistence``), then the whole default study (adding the long-history baselines
+   and ``auto``). The difference is what those methods cost.
 2. Baseline, in the same run: PyDMD fitting the same setups window by window. NDE = 0 setups
    use ``HankelDMD(d=NTS+1, svd_rank=-1, exact=True, opt=-1)`` (``DMD`` for NTS = 0). PyDMD
    has no derivative augmentation, so for NDE > 0 its ``DMD`` is fed the augmented matrices
@@ -20,8 +22,9 @@ Benchmark of the default study against the same work done window by window with 
    for PyDMD, which fits each. Ours also includes the cross-correlations, the persistence
    baseline and the modal analysis, which the PyDMD estimate leaves out.
 
-Printed: our wall time, PyDMD's extrapolated serial time, and the ratios against PyDMD
-serial and against PyDMD ideally parallelised over the same number of processes.
+Printed: our wall times (ADMD grid, whole study), PyDMD's extrapolated serial time for the
+grid, and the ratios of PyDMD serial and PyDMD ideally parallelised over the same number of
+processes to our ADMD grid. ``--grid-only`` skips the whole-study run.
 
 Usage: ``make bench-study`` or ``python bench/bench_study.py [--bag ...] [--config ...]``.
 """
@@ -39,6 +42,8 @@ from ship_dmd_forecast.evaluation import cli
 from ship_dmd_forecast.metrics import all_metrics
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
+#: The ADMD grid with the baselines that need no long history (the paper's study).
+GRID_METHODS = (study.DMD, study.HANKEL, study.PERSISTENCE)
 
 
 def pydmd_window(window, dt, nde, nts, steps, spw, nows, mean, scale, truth):
@@ -96,6 +101,8 @@ def main():
     parser.add_argument('--subset', type=int, default=8,
                         help='PyDMD windows timed per setup (default 8)')
     parser.add_argument('--workers', type=int, default=os.cpu_count() or 1)
+    parser.add_argument('--grid-only', action='store_true',
+                        help='time the ADMD grid only, not the whole default study')
     args = parser.parse_args()
 
     start = time.perf_counter()
@@ -108,11 +115,19 @@ def main():
     print(f'design: {len(design.setups)} (NIW, NDE, NTS) fits x {design.samples} windows, '
           f'NOW {list(design.now)}, workers {args.workers}')
 
+    grid = study.StudyDesign(samples=args.samples, seed=0,
+                             methods=GRID_METHODS)
     start = time.perf_counter()
-    result = study.run_study([series], design, workers=args.workers, progress=False)
+    result = study.run_study([series], grid, workers=args.workers, progress=False)
     ours_s = time.perf_counter() - start
-    print(f'ours: whole default study {ours_s:.1f} s wall (batched numpy, '
-          f'{args.workers} processes)', flush=True)
+    print(f'ours: ADMD grid (+ Hankel, persistence, xcorr, modal) {ours_s:.1f} s wall '
+          f'(batched numpy, {args.workers} processes)', flush=True)
+    if not args.grid_only:
+        start = time.perf_counter()
+        study.run_study([series], design, workers=args.workers, progress=False)
+        whole_s = time.perf_counter() - start
+        print(f'ours: whole default study {whole_s:.1f} s wall; the long-history baselines '
+              f'and auto {whole_s - ours_s:.1f} s of it', flush=True)
 
     bag = result.bags[0]
     spw, steps = design.samples_per_wave, design.samples_per_wave * max(design.now)
@@ -130,8 +145,8 @@ def main():
     print(f'PyDMD: extrapolated serial time for the same study {pydmd_s:.0f} s '
           f'({pydmd_s / 60:.1f} min)')
     print(f'load average at end: {os.getloadavg()[0]:.2f}')
-    print(f'ratio PyDMD serial / ours: {pydmd_s / ours_s:.1f}x')
-    print(f'ratio PyDMD on {args.workers} processes (ideal scaling) / ours: '
+    print(f'ratio PyDMD serial / our ADMD grid: {pydmd_s / ours_s:.1f}x')
+    print(f'ratio PyDMD on {args.workers} processes (ideal scaling) / our ADMD grid: '
           f'{pydmd_s / args.workers / ours_s:.1f}x')
 
 

@@ -3,6 +3,11 @@
 # State: ship motions in the carriage frame projected on the ship axes, plus rudder angle.
 forecaster:
   ros__parameters:
+    # the recommended forecaster (backtested selection, calibrated 90 % band); 'paper'
+    # runs the fixed ADMD setup below exactly as the paper
+    method: 'auto'
+    history_waves: 64
+    interval_level: 0.9
     variables: ['surge', 'sway', 'heave', 'roll', 'pitch', 'yaw', 'rudder']
     niw: 8
     nde: 2

@@ -4,6 +4,11 @@
 # State: earth-frame position, body velocities, pitch, roll, drift angle, thrust, torque.
 forecaster:
   ros__parameters:
+    # the recommended forecaster (backtested selection, calibrated 90 % band); 'paper'
+    # runs the fixed ADMD setup below exactly as the paper
+    method: 'auto'
+    history_waves: 64
+    interval_level: 0.9
     variables: ['x', 'y', 'z', 'u', 'v', 'w', 'pitch', 'roll', 'drift_angle', 'thrust', 'torque']
     niw: 8
     nde: 4

@@ -52,7 +52,7 @@ stop_all
 trap - EXIT
 
 echo "demo: roll monitor, last forecasts:"
-grep 'predicted max' "$OUT/roll_monitor.log" | tail -n 3 | sed 's/^\[[^]]*\] \[[^]]*\] \[roll_monitor\]: /  /'
+grep 'predicted max\|probability' "$OUT/roll_monitor.log" | tail -n 4 | sed 's/^\[[^]]*\] \[[^]]*\] \[roll_monitor\]: /  /'
 if grep -q 'WARN\|ERROR' "$OUT/forecaster.log"; then
   echo "demo: forecaster warnings:"
   grep 'WARN\|ERROR' "$OUT/forecaster.log" | head -n 5 | sed 's/^/  /'

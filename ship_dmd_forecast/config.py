@@ -40,6 +40,8 @@ DEFAULT_VARIABLES = ('surge', 'sway', 'heave', 'roll', 'pitch', 'yaw', 'rudder')
 QOS_CHOICES = ('sensor_data', 'reliable', 'system_default')
 #: Executors the node's ``main()`` can spin.
 EXECUTORS = ('single_threaded', 'events')
+#: Forecasting methods of the node: the self-tuning forecaster, or the paper's fixed ADMD.
+METHODS = ('auto', 'paper')
 #: What a run-time change of a parameter rebuilds (see the module documentation).
 RESTARTS = ('grid', 'model', 'inputs', None)
 
@@ -192,8 +194,20 @@ def _p(name, type_, default, unit, description, **kwargs):
 
 #: Every forecaster parameter, in declaration order.
 PARAMETERS = (
-    _p('niw', int, 8, 'encounter waves', 'input (training) window', low=1, high=64,
-       restarts='model'),
+    _p('method', str, 'paper', '',
+       'forecaster: auto (ship_dmd_forecast.auto.AutoForecaster, backtested selection with '
+       'calibrated intervals, on history_waves) or paper (ADMD with niw, nde, nts, '
+       'stabilize)', choices=METHODS, restarts='model'),
+    _p('history_waves', int, 64, 'encounter waves', 'history the auto method fits and '
+       'backtests on', low=8, high=256, restarts='model'),
+    _p('reselect_every', int, 8, 'refits',
+       'auto: the full backtest (selection and interval calibration) runs every this many '
+       'refits; in between the chosen models are refitted on the new history', low=1,
+       high=64),
+    _p('interval_level', float, 0.9, '', 'coverage of ~/forecast/lower and ~/forecast/upper '
+       '(auto)', low=0.0, high=1.0, open_low=True, open_high=True, restarts='model'),
+    _p('niw', int, 8, 'encounter waves', 'input (training) window of the paper method',
+       low=1, high=64, restarts='model'),
     _p('nde', int, 2, '', 'backward-difference time derivatives in the state', low=0, high=4,
        restarts='model'),
     _p('nts', int, 2, '', 'time-shifted (Hankel) copies in the state', low=0, high=16,

@@ -17,6 +17,7 @@ import time
 import numpy as np
 from ship_dmd_forecast.admd import ADMD
 from ship_dmd_forecast.augmentation import history_length
+from ship_dmd_forecast.auto import AutoForecaster
 from ship_dmd_forecast.config import complete, max_gap_s, restarts, validate
 from ship_dmd_forecast.encounter import EncounterPeriodEstimator
 from ship_dmd_forecast.grid import GridResampler
@@ -45,18 +46,23 @@ class ForecastResult:
         Forecast, SI units.
     fit_s : float
         Wall time of fit + forecast [s].
+    lower, upper : ndarray, shape (steps, n), or None
+        Prediction interval at ``interval_level`` (``auto`` only; None when the backtests
+        are too few for the level).
 
     """
 
-    __slots__ = ('stamp_ns', 'first_stamp_ns', 'dt', 'values', 'fit_s')
+    __slots__ = ('stamp_ns', 'first_stamp_ns', 'dt', 'values', 'fit_s', 'lower', 'upper')
 
-    def __init__(self, stamp_ns, first_stamp_ns, dt, values, fit_s):
+    def __init__(self, stamp_ns, first_stamp_ns, dt, values, fit_s, lower=None, upper=None):
         """Hold one refit's results."""
         self.stamp_ns = stamp_ns
         self.first_stamp_ns = first_stamp_ns
         self.dt = dt
         self.values = values
         self.fit_s = fit_s
+        self.lower = lower
+        self.upper = upper
 
 
 @dataclass
@@ -158,9 +164,34 @@ class ForecastEngine:
     # -- configuration -------------------------------------------------------------------
     @property
     def window_length(self):
-        """DMD window T = samples_per_wave * niw + history (rows)."""
+        """
+        Rows held and fitted on (at most).
+
+        ``paper``: the DMD window ``samples_per_wave * niw + history``; ``auto``: the history,
+        ``samples_per_wave * history_waves`` plus the samples its longest lag needs.
+        """
+        return self._sizes()[0]
+
+    @property
+    def minimum_rows(self):
+        """
+        Rows needed before the first forecast.
+
+        ``paper``: the whole window. ``auto``: its minimum (8 waves and the lags); it then
+        fits on all the rows held, up to :attr:`window_length`, so a long history does not
+        delay the first forecast (64 waves of 5415M are 17 minutes).
+        """
+        return self._sizes()[1]
+
+    def _sizes(self):
         c = self.config
-        return c['samples_per_wave'] * c['niw'] + history_length(c['nde'], c['nts'])
+        if c['method'] == 'auto':
+            sizing = self._make_model()     # cheap: candidates and lags only
+            window = max(c['samples_per_wave'] * c['history_waves'] + sizing.history,
+                         sizing.minimum_samples)
+            return window, sizing.minimum_samples
+        window = c['samples_per_wave'] * c['niw'] + history_length(c['nde'], c['nts'])
+        return window, window
 
     @property
     def steps(self):
@@ -204,13 +235,24 @@ class ForecastEngine:
         self._last_fit_row = None
         self._last_fit_segment = None
 
+    def _make_model(self):
+        c = self.config
+        if c['method'] == 'auto':
+            return AutoForecaster(samples_per_wave=c['samples_per_wave'], now=c['now'],
+                                  level=c['interval_level'])
+        return ADMD(nde=c['nde'], nts=c['nts'], stabilize=c['stabilize'])
+
     def _build_model(self):
         c = self.config
-        self.model = ADMD(nde=c['nde'], nts=c['nts'], stabilize=c['stabilize'])
+        self.model = self._make_model()
+        self._selected_on = None          # grid segment of the last full (backtested) fit
+        self._refits_since_selection = 0
+        self._modes_table = None          # auto: the modal table of the last full fit
         waves_pending = int(math.ceil(c['now'] / c['refit_every'])) + 1
         self.skill = ForecastSkill(self.steps, self.grid.n, c['samples_per_wave'],
                                    max_pending=waves_pending, window=c['skill_window'])
         self.grid.set_capacity(self.window_length)
+        self._minimum_rows = self.minimum_rows
 
     def warm_up(self):
         """
@@ -220,10 +262,11 @@ class ForecastEngine:
         without this the first forecast would be late and input queues could overflow.
         """
         rng = np.random.default_rng(0)
-        model = ADMD(nde=self.config['nde'], nts=self.config['nts'],
-                     stabilize=self.config['stabilize'])
+        model = self._make_model()
         model.fit(rng.standard_normal((self.window_length, self.grid.n)), 1.0)
         model.forecast(self.steps)
+        if self.config['method'] == 'auto':
+            model.interval(self.steps)
         model.modes()
 
     def reconfigure(self, changes):
@@ -300,7 +343,7 @@ class ForecastEngine:
         while grid.step():
             index = grid.rows - 1
             self.skill.observe(index, grid.ring.last()[1], grid.segment)
-            if not grid.ring.full:
+            if grid.ring.count < self._minimum_rows:
                 continue
             if (self._last_fit_segment == grid.segment
                     and index - self._last_fit_row < period):
@@ -328,13 +371,25 @@ class ForecastEngine:
         return ', '.join(f'{k} {v}' for k, v in self.grid.resets.items() if v)
 
     def modes(self):
-        """Return the finite rows of the last fit's modal table ``(k, 3)``, or None."""
+        """
+        Return the finite rows of the modal table ``(k, 3)`` of the model in use, or None.
+
+        ``paper``: the last fit's. ``auto``: the table of the last full (backtested) fit,
+        kept through the refits in between: the eigen-analysis of a long-memory VAR's
+        companion matrix (``n (max lag + 1)`` square, 539 for KCS) costs about half a second,
+        ten times a fit, while the chosen model changes only at a full fit.
+        """
+        if self._modes_table is not None:
+            return self._modes_table
         try:
             table = np.asarray(self.model.modes().as_array(), dtype=float)
         except (ValueError, np.linalg.LinAlgError) as error:
             self.last_error = f'modal table failed: {error}'
             return None
-        return table[np.all(np.isfinite(table), axis=1)]
+        table = table[np.all(np.isfinite(table), axis=1)]
+        if self.config['method'] == 'auto':
+            self._modes_table = table
+        return table
 
     def _follow_estimate(self):
         estimate = self.grid.estimator.period
@@ -351,9 +406,20 @@ class ForecastEngine:
     def _refit(self):
         stamps, window = self.grid.ring.window()
         start = time.perf_counter()
+        lower = upper = None
+        auto = self.config['method'] == 'auto'
         try:
-            self.model.fit(window, self.grid.dt)
+            if auto and self._selected_on == self.grid.segment and \
+                    self._refits_since_selection < self.config['reselect_every']:
+                self.model.refit(window, self.grid.dt)
+                self._refits_since_selection += 1
+            else:
+                self.model.fit(window, self.grid.dt)
+                self._selected_on, self._refits_since_selection = self.grid.segment, 1
+                self._modes_table = None
             values = self.model.forecast(self.steps)
+            if auto:
+                lower, upper = self.model.interval(self.steps)
         except (ValueError, np.linalg.LinAlgError) as error:
             self.fit_failures += 1
             self.last_error = f'fit failed: {error}'
@@ -363,11 +429,27 @@ class ForecastEngine:
             self.nonfinite_forecasts += 1
             self.last_error = 'forecast not finite (not published)'
             return None
+        if lower is not None and not (np.all(np.isfinite(lower))
+                                      and np.all(np.isfinite(upper))):
+            # too few backtests for the level: the forecast goes out, the band does not
+            lower = upper = None
         self.last_error = None
-        self.skill.add(self.grid.rows, values, self.grid.segment)
+        training = window[-self.config['samples_per_wave'] * self.config['niw']:] \
+            if self.config['method'] == 'paper' else window
+        self.skill.add(self.grid.rows, values, self.grid.segment, baseline=training.mean(axis=0),
+                       lower=lower, upper=upper)
         self.published += 1
         return ForecastResult(int(stamps[-1]), int(stamps[0]), self.grid.dt,
-                              np.ascontiguousarray(values, dtype=float), fit_s)
+                              np.ascontiguousarray(values, dtype=float), fit_s,
+                              lower=lower, upper=upper)
+
+    @property
+    def choice(self):
+        """Return what the model in use chose per horizon wave, in words (``paper``: its setup)."""
+        if self.config['method'] == 'auto':
+            return '; '.join(self.model.choice or ())
+        c = self.config
+        return f"ADMD(NIW {c['niw']}, NDE {c['nde']}, NTS {c['nts']})"
 
     # -- health ----------------------------------------------------------------------------
     def record_latency(self, refit_to_publish_s, fit_s):
@@ -409,66 +491,77 @@ class ForecastEngine:
         topics = topics or {kind: kind for kind in self.kinds}
         elapsed = max(now - self._last_status, 1e-9)
         self._last_status = now
-        config, grid = self.config, self.grid
-        level, reasons, values = OK, [], []
+        problems = self._input_problems(topics, now) + self._fault_problems()
+        level = max((at_least for at_least, _ in problems), default=OK)
+        reasons = [reason for _, reason in problems] or ['forecasting']
+        values = [pair for kind, topic in topics.items() for pair in (
+            (f'input_rate_hz {topic}', f'{self._inputs.rate(kind, elapsed):.2f}'),
+            (f'messages_received {topic}', str(self._inputs.arrivals.get(kind, 0))))]
+        return HealthReport(level=level, reasons=reasons, values=values + self._counters(),
+                            buffer_fill=self.grid.ring.count / self.grid.ring.capacity,
+                            skill=self.skill.skill)
 
-        def flag(at_least, reason):
-            nonlocal level
-            level = max(level, at_least)
-            reasons.append(reason)
-
+    def _input_problems(self, topics, now):
+        """Return (level, reason) of every silent input."""
+        problems = []
+        timeout = self.config['stale_timeout_s']
         for kind, topic in topics.items():
-            values.append((f'input_rate_hz {topic}', f'{self._inputs.rate(kind, elapsed):.2f}'))
             last = self._inputs.last.get(kind)
             if last is None:
-                if now - self._start > config['stale_timeout_s']:
-                    flag(WARN, f'no message yet on {topic}')
-            elif now - last > config['stale_timeout_s']:
-                flag(WARN, f'stale input: {topic} silent for {now - last:.1f} s')
-        rejected_before, resets_before = self._reported
-        new_rejections = {k: v - rejected_before.get(k, 0) for k, v in grid.rejected.items()
-                          if v - rejected_before.get(k, 0) > 0}
-        new_resets = {k: v - resets_before.get(k, 0) for k, v in grid.resets.items()
-                      if v - resets_before.get(k, 0) > 0}
+                if now - self._start > timeout:
+                    problems.append((WARN, f'no message yet on {topic}'))
+            elif now - last > timeout:
+                problems.append((WARN, f'stale input: {topic} silent for {now - last:.1f} s'))
+        return problems
+
+    def _fault_problems(self):
+        """Return (level, reason) of new rejections and resets, warm-up and errors."""
+        grid, problems = self.grid, []
+        for label, counts, before in (('rejected samples', grid.rejected, self._reported[0]),
+                                      ('grid reset', grid.resets, self._reported[1])):
+            new = {k: v - before.get(k, 0) for k, v in counts.items() if v > before.get(k, 0)}
+            if new:
+                listed = ', '.join(f'{k} {v}' for k, v in new.items())
+                problems.append((WARN, f'{label}: {listed}'))
         self._reported = (dict(grid.rejected), dict(grid.resets))
-        if new_rejections:
-            flag(WARN, 'rejected samples: ' + ', '.join(
-                f'{k} {v}' for k, v in new_rejections.items()))
-        if new_resets:
-            flag(WARN, 'grid reset: ' + ', '.join(f'{k} {v}' for k, v in new_resets.items()))
-        fill = grid.ring.count / grid.ring.capacity
         if grid.dt is None:
-            flag(WARN, 'warming up: estimating the encounter period')
-        elif fill < 1.0:
-            flag(WARN, f'warming up: buffer {100 * fill:.0f} % full')
+            problems.append((WARN, 'warming up: estimating the encounter period'))
+        elif grid.ring.count < self._minimum_rows:
+            problems.append((WARN, 'warming up: buffer '
+                             f'{100 * grid.ring.count / self._minimum_rows:.0f} % full'))
         if self.last_error:
-            flag(ERROR, self.last_error)
+            problems.append((ERROR, self.last_error))
         if self.internal_errors:
-            flag(ERROR, f'{self.internal_errors} internal errors')
-        if not reasons:
-            reasons.append('forecasting')
+            problems.append((ERROR, f'{self.internal_errors} internal errors'))
+        return problems
+
+    def _counters(self):
+        """Return the key-value pairs of the counters, latencies and live skill."""
+        grid, skill = self.grid, self.skill
         median, p99, fit_median, fit_p99 = self.latency_summary()
         te_estimate = grid.estimator.period if grid.estimator is not None else None
-        skill = self.skill.skill
-        values += [
+        values = [
             ('forecasts_published', str(self.published)),
             ('fit_latency_ms_median', _fmt(fit_median * 1e3)),
             ('fit_latency_ms_p99', _fmt(fit_p99 * 1e3)),
             ('refit_to_publish_ms_median', _fmt(median * 1e3)),
             ('refit_to_publish_ms_p99', _fmt(p99 * 1e3)),
-            ('buffer_fill', f'{fill:.3f}'),
+            ('buffer_fill', f'{grid.ring.count / grid.ring.capacity:.3f}'),
             ('buffer_rows', f'{grid.ring.count}/{grid.ring.capacity}'),
             ('encounter_period_s', _fmt(self.encounter_period)),
             ('encounter_period_estimate_s', _fmt(te_estimate)),
             ('dt_s', _fmt(grid.dt)),
             ('grid_rows_total', str(grid.rows_total)),
+            ('gaps_bridged', str(grid.gaps_bridged)),
             ('fit_failures', str(self.fit_failures)),
             ('nonfinite_forecasts', str(self.nonfinite_forecasts)),
             ('internal_errors', str(self.internal_errors)),
-            ('skill_forecasts_scored', str(self.skill.completed)),
+            ('skill_forecasts_scored', str(skill.completed)),
         ]
         values += [(f'rejected_{k}', str(v)) for k, v in grid.rejected.items()]
         values += [(f'reset_{k}', str(v)) for k, v in grid.resets.items()]
-        values += [(f'skill_nrmse_now_{i + 1}', _fmt(s)) for i, s in enumerate(skill)]
-        return HealthReport(level=level, reasons=reasons, values=values, buffer_fill=fill,
-                            skill=skill)
+        for label, per_wave in (('skill_nrmse', skill.skill),
+                                ('baseline_nrmse', skill.baseline_skill),
+                                ('coverage', skill.coverage)):
+            values += [(f'{label}_now_{i + 1}', _fmt(x)) for i, x in enumerate(per_wave)]
+        return values + [('method', self.config['method']), ('choice', self.choice)]

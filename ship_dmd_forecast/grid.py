@@ -191,6 +191,11 @@ class GridResampler:
         Incremented at every reset and re-grid; row indices restart at 0.
     rows : int
         Rows made in the current segment (index of the next row).
+    gaps_bridged : int
+        Intervals between two messages of a topic longer than one grid step but within
+        ``max_gap_s``, interpolated across (counted so that no drop passes unseen; the
+        contract's topics are all faster than the grid, so such an interval means lost
+        messages).
 
     """
 
@@ -224,6 +229,7 @@ class GridResampler:
         self.segment = 0
         self.rows = 0
         self.rows_total = 0
+        self.gaps_bridged = 0
         self._row = np.zeros(self.n)
         self._t0 = None
         self.dt = None
@@ -345,6 +351,8 @@ class GridResampler:
                 self.reset('time_jump')
             elif stamp_ns - last > self.max_gap_ns:
                 self.reset('gap')
+            elif self._dt_ns is not None and stamp_ns - last > self._dt_ns:
+                self.gaps_bridged += 1
         values = np.array(topic.extractor.one(fields))
         if topic.last_values is not None and topic.wraps:
             for j in topic.wraps:

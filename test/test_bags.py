@@ -367,8 +367,8 @@ def test_missing_and_corrupt_bags(synthetic, tmp_path):
     source = synthetic['root'] / 'clean'
     data = mcap_path(source).read_bytes()
     middle = len(data) // 2
-    damaged = {'truncated': data[:middle],
-               'garbled': data[:2000] + bytes(len(data) - 4000) + data[-2000:],
+    # a cut file is recovered chunk by chunk instead (test/test_faults.py)
+    damaged = {'garbled': data[:2000] + bytes(len(data) - 4000) + data[-2000:],
                'one bit': data[:middle] + bytes([data[middle] ^ 1]) + data[middle + 1:],
                'no file': None}
     for label, corrupt in damaged.items():
@@ -541,9 +541,9 @@ def test_committed_noisy_bag_noise_level():
 
 
 def test_committed_bags_size():
-    """The committed bags stay below 40 MB together."""
+    """The committed bags stay below 60 MB together."""
     total = sum(make_bags.bag_size(BAGS_DIR / name) for name in make_bags.BAGS)
-    assert total < 40e6
+    assert total < 60e6
 
 
 def test_short_bags_regenerate_identically(tmp_path):

@@ -184,3 +184,22 @@ def test_latency_summary():
     assert total_median == pytest.approx(np.median(0.002 + np.arange(100) * 1e-5))
     assert total_p99 == pytest.approx(np.percentile(0.002 + np.arange(100) * 1e-5, 99))
     assert fit_median == 0.001
+
+
+def test_auto_method_forecasts_with_a_band_and_reports_coverage():
+    """``method: auto`` publishes its forecast with an interval and scores both live."""
+    engine = make(method='auto', history_waves=16, now=1, interval_level=0.9)
+    assert engine.window_length == 16 * 32 + engine.model.history
+    results = []
+    feed(engine, messages(0.0, 50.0, 2.0), results)
+    assert len(results) >= 5
+    for result in results:
+        assert result.lower is not None
+        assert np.all(result.lower <= result.values) and np.all(result.values <= result.upper)
+    report = values(engine.status())
+    assert report['method'] == 'auto' and report['choice']
+    coverage = float(report['coverage_now_1'])
+    assert 0.0 <= coverage <= 1.0
+    # the synthetic record is a noise-free sum of two harmonics: the forecast must beat the
+    # window mean it is compared with
+    assert float(report['skill_nrmse_now_1']) < float(report['baseline_nrmse_now_1'])

@@ -267,7 +267,8 @@ def test_tidy_table_has_one_row_per_window_and_setup(tmp_path, result):
         table = list(csv.DictReader(stream))
     cells = len(SMALL.niw) * len(SMALL.nde) * len(SMALL.nts)
     hankel = len(SMALL.niw)
-    expected = SMALL.samples * len(SMALL.now) * (cells + hankel + 1)
+    # the ADMD grid, the Hankel DMD per NIW, persistence and the setup-free methods
+    expected = SMALL.samples * len(SMALL.now) * (cells + hankel + 1 + len(study.FITTED))
     assert rows == len(table) == expected
     bag = result.bags[0]
     row = next(r for r in table if r['method'] == 'admd' and r['niw'] == '4' and
@@ -396,3 +397,149 @@ def test_cli_end_to_end_with_figures_and_two_bags(tmp_path):
             figure = out / 'figures' / bag / f'{name}.png'
             assert figure.stat().st_size > 5000
             assert f'figures/{bag}/{name}.png' in report
+
+
+def _method_window(series, method, origin, waves, design):
+    """Return the past a method without a setup sees before ``origin``, cut by time."""
+    length = study.window_length(method, design.samples_per_wave, design.now, waves)
+    t0 = series.time[origin]
+    return series.values[series.time < t0 - 1e-9][-length:]
+
+
+def test_every_method_is_scored_on_the_same_windows(series, result):
+    """Each method's score at window w equals its single-window API at the shared origin."""
+    from ship_dmd_forecast.auto import AutoForecaster
+    from ship_dmd_forecast.baselines import ChannelAR, PeriodicPersistence, VAR
+    bag = result.bags[0]
+    spw, steps = SMALL.samples_per_wave, SMALL.samples_per_wave * max(SMALL.now)
+    assert {key[0] for key in bag.scores} == set(study.ALL_METHODS)
+    assert all(value.shape[2] == SMALL.samples for value in bag.scores.values())
+    waves = bag.history_waves
+    assert waves == study.DEFAULT_HISTORY_WAVES
+    assert bag.origins.min() >= spw * waves + study.lag_history(spw, SMALL.now)
+    mean, scale = series.values.mean(0), series.values.std(0)
+    models = {'var': VAR(), 'channel_ar': ChannelAR(), 'periodic_persistence':
+              PeriodicPersistence(spw), 'auto': AutoForecaster(spw, now=max(SMALL.now))}
+    for window in (0, 9, 23):
+        origin = bag.origins[window]
+        truth = series.values[origin:origin + steps]
+        for method in study.FITTED:
+            past = _method_window(series, method, origin, waves, SMALL)
+            if method == 'window_mean':
+                forecast = np.tile(past.mean(axis=0), (steps, 1))
+            else:
+                forecast = models[method].fit(past, series.dt).forecast(steps)
+            for i, now in enumerate(SMALL.now):
+                expected = all_metrics((forecast[:spw * now] - mean) / scale,
+                                       (truth[:spw * now] - mean) / scale)
+                got = bag.scores[(method, 0, 0, 0)][i, :, window]
+                np.testing.assert_allclose(got[0], expected['nrmse'], rtol=1e-7, atol=1e-9)
+        lo, hi = models['auto'].interval(steps, level=0.9)
+        got = bag.intervals[('auto', 0, 0, 0)][-1, :, window]
+        np.testing.assert_allclose(got[0], ((truth >= lo) & (truth <= hi)).mean(axis=0))
+        np.testing.assert_allclose(got[1], ((hi - lo) / scale).mean(axis=0), rtol=1e-9)
+
+
+def test_history_is_shortened_to_fit_and_origins_do_not_depend_on_methods():
+    short = synthetic_series(length=1400, n=3)
+    design = study.StudyDesign(niw=(2,), now=(1, 2), nde=(0,), nts=(0, 2), samples=10, seed=4)
+    full = study.run_study([short], design, modal=False, progress=False)
+    spw, lag = 32, study.lag_history(32, design.now)
+    # the longest whole number of waves leaving 10 origins: (1400 - 64 - 10 + 1 - lag) // 32
+    assert full.bags[0].history_waves == (1400 - 64 - 10 + 1 - lag) // spw
+    assert full.bags[0].origins.min() >= spw * full.bags[0].history_waves + lag
+    only = study.StudyDesign(**dict(design.as_dict(), methods=('var', 'persistence')))
+    part = study.run_study([short], only, modal=False, progress=False)
+    np.testing.assert_array_equal(part.bags[0].origins, full.bags[0].origins)
+    assert {key[0] for key in part.bags[0].scores} == {'var', 'persistence'}
+    for key, value in part.bags[0].scores.items():
+        np.testing.assert_array_equal(value, full.bags[0].scores[key])
+    with pytest.raises(ValueError, match='methods must be a non-empty subset'):
+        study.StudyDesign(methods=('admd', 'oracle'))
+
+
+def test_interval_coverage_of_a_known_gaussian_error():
+    """Truth = forecast + N(0, sigma^2); the +-1.645 sigma interval covers 90 % of it."""
+    rng = np.random.default_rng(8)
+    windows, spw, n = 400, 32, 3
+    sigma = np.array([0.5, 1.0, 2.0])
+    forecast = rng.standard_normal((windows, 4 * spw, n))
+    truth = forecast + sigma * rng.standard_normal(forecast.shape)
+    half = 1.6448536269514722 * sigma
+    scale = np.array([2.0, 4.0, 1.0])
+    stats = study.interval_statistics(forecast - half, forecast + half, truth, scale, spw,
+                                      (1, 4))
+    assert stats.shape == (2, 2, windows, n)
+    # binomial standard error of 400 x 32 samples: 0.0027; 4 x that
+    np.testing.assert_allclose(stats[:, 0].mean(axis=1), 0.9, atol=0.011)
+    np.testing.assert_allclose(stats[:, 1], np.broadcast_to(2 * half / scale, stats[:, 1].shape))
+    # exact case: the first half of every window's samples inside, the second half outside
+    exact = truth.copy()
+    exact[:, :spw // 2] = forecast[:, :spw // 2]
+    exact[:, spw // 2:] = forecast[:, spw // 2:] + 10 * sigma
+    stats = study.interval_statistics(forecast - half, forecast + half, exact, scale, spw, (1,))
+    np.testing.assert_allclose(stats[0, 0], 0.5)
+    # the summary averages over windows and variables
+    bag = study.BagResult(series=synthetic_series(length=600, n=n), origins=np.arange(windows),
+                          mean=np.zeros(n), scale=scale)
+    bag.intervals[('auto', 0, 0, 0)] = np.stack([stats[0], stats[0] * [[[1]], [[0]]]])
+    design = study.StudyDesign(now=(1, 2), samples=windows)
+    summary = study.interval_summary(bag, design, 1)
+    assert summary['coverage'] == pytest.approx(0.5)
+    assert summary['width'] == pytest.approx(np.mean(2 * half / scale))
+    assert study.interval_summary(bag, design, 2)['width'] == 0.0
+
+
+def test_new_methods_independent_of_workers(series):
+    design = study.StudyDesign(**dict(SMALL.as_dict(), methods=study.FITTED, samples=140))
+    one = study.run_study([series], design, workers=1, progress=False, modal=False)
+    two = study.run_study([series], design, workers=2, progress=False, modal=False)
+    assert len(study.plan_method_tasks(design, {0: None})) == 2 * len(study.FITTED)
+    assert set(one.bags[0].scores) == {(m, 0, 0, 0) for m in study.FITTED}
+    for key, value in one.bags[0].scores.items():
+        np.testing.assert_array_equal(two.bags[0].scores[key], value)
+    np.testing.assert_array_equal(two.bags[0].intervals[('auto', 0, 0, 0)],
+                                  one.bags[0].intervals[('auto', 0, 0, 0)])
+
+
+def test_skill_against_best_baseline_and_persistence_on_planted_scores():
+    design = study.StudyDesign(niw=(2, 8), now=(1,), nde=(0, 2), nts=(0, 4), samples=40,
+                               hankel_shifts=4, paper_setup=(8, 2, 4))
+    planted = {('admd', niw, nde, nts): 1.0 for niw in (2, 8) for nde in (0, 2)
+               for nts in (0, 4)}
+    planted[('admd', 8, 2, 4)] = 0.8      # the paper's setup, also the best ADMD
+    planted.update({('hankel', 2, 0, 4): 0.7, ('hankel', 8, 0, 4): 0.9,
+                    ('persistence', 0, 0, 0): 1.5, ('var', 0, 0, 0): 0.5,
+                    ('channel_ar', 0, 0, 0): 0.6, ('window_mean', 0, 0, 0): 1.2,
+                    ('periodic_persistence', 0, 0, 0): 0.95, ('auto', 0, 0, 0): 0.4})
+    bag = _planted_bag(design, planted)
+    row = study.skill(bag, design, np.arange(0, 40, 2), np.arange(1, 40, 2))[0]
+    assert row['best_baseline']['method'] == 'var'
+    auto = row['methods']['auto']
+    assert auto['skill_vs_best_baseline_pct'] == pytest.approx(100 * (1 - 0.4 / 0.5), abs=2)
+    assert auto['skill_vs_persistence_pct'] == pytest.approx(100 * (1 - 0.4 / 1.5), abs=1)
+    assert row['methods']['hankel']['niw'] == 2
+    assert row['methods']['paper_setup']['niw'] == 8
+    for other in ('best_baseline', 'paper_setup', 'best_admd'):
+        test = row['paired_tests'][f'auto~{other}']
+        assert test['fraction_windows_better'] == 1.0 and test['wilcoxon_p_two_sided'] < 1e-4
+    assert row['auto_interval'] is None       # no interval statistics planted
+
+
+def test_cli_methods_option_restricts_the_study(tmp_path):
+    out = tmp_path / 'out'
+    status = cli.main([str(ROOT / 'bags' / '5415m_short'), '--config',
+                       str(ROOT / 'config' / '5415m.yaml'), '--out', str(out), '--samples',
+                       '8', '--seed', '3', '--workers', '1', '--no-progress', '--no-modal',
+                       '--methods', 'auto', 'var', 'persistence'])
+    assert status == 0
+    summary = json.loads((out / 'summary.json').read_text())
+    bag = summary['bags']['5415m_short']
+    assert {cell['method'] for cell in bag['cells']} == {'auto', 'var', 'persistence'}
+    assert bag['skill_held_out'][0]['best_baseline']['method'] in ('var', 'persistence')
+    assert 0.0 <= bag['skill_held_out'][0]['auto_interval']['coverage'] <= 1.0
+    assert summary['design']['paper_setup'] == [8, 2, 2]
+    with open(out / 'study.csv', newline='') as stream:
+        table = list(csv.DictReader(stream))
+    assert all((row['interval_coverage'] != '') == (row['method'] == 'auto') for row in table)
+    assert 'fig7_skill_horizon.png' in (out / 'report.md').read_text()

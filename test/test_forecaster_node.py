@@ -245,12 +245,49 @@ def test_forecasts_equal_the_offline_core_on_the_committed_bags(ros_context, bag
     """Forecasts equal the offline core on the committed bags, with the shipped configs."""
     import yaml
     config = yaml.safe_load((CONFIG / params).read_text())['forecaster']['ros__parameters']
+    config['method'] = 'paper'      # the shipped setup, fitted as the paper does
     node = make_node(**config)
     try:
         feed(node, bag_messages(BAGS / bag))
         _check_against_offline(node, BAGS / bag, config['encounter_period'], config['niw'],
                                config['nde'], config['nts'], config['now'],
                                max_gap_s=config['max_gap_s'], variables=config['variables'])
+    finally:
+        node.destroy_node()
+
+
+def test_auto_method_equals_the_offline_auto_forecaster(ros_context, synthetic_bag):
+    """With method auto the node publishes AutoForecaster's forecast and band, on schedule."""
+    from ship_dmd_forecast.auto import AutoForecaster
+    node = make_node(encounter_period=2.0, max_gap_s=0.25, method='auto', history_waves=12,
+                     now=2, reselect_every=3)
+    lower, upper = Recorder(), Recorder()
+    node.pub_lower, node.pub_upper = lower, upper
+    try:
+        feed(node, bag_messages(synthetic_bag))
+        series = resample_bag(synthetic_bag, VARIABLES, samples_per_wave=32,
+                              encounter_period_s=2.0, max_gap_s=0.25)
+        index = {int(s): i for i, s in enumerate(series.stamps_ns)}
+        capacity = node.engine.window_length
+        trajectories = node.pub_trajectory.messages
+        assert len(trajectories) >= 5 and len(lower.messages) == len(trajectories)
+        model = AutoForecaster(samples_per_wave=32, now=2, level=0.9)
+        for k, (traj, low, high) in enumerate(zip(trajectories, lower.messages, upper.messages)):
+            last = index[traj.header.stamp.sec * NS + traj.header.stamp.nanosec]
+            window = series.values[max(0, last + 1 - capacity):last + 1]
+            # the full backtest every third refit, the chosen models refitted in between
+            (model.fit if k % 3 == 0 else model.refit)(window, 2.0 / 32)
+            expected_lo, expected_hi = model.interval(64)
+            np.testing.assert_allclose([p.positions for p in traj.points], model.forecast(64),
+                                       rtol=0, atol=1e-9)
+            np.testing.assert_allclose([p.positions for p in low.points], expected_lo,
+                                       rtol=0, atol=1e-9)
+            np.testing.assert_allclose([p.positions for p in high.points], expected_hi,
+                                       rtol=0, atol=1e-9)
+            assert low.header.stamp == traj.header.stamp == high.header.stamp
+        status, values = diagnostics_values(node)
+        assert values['method'] == 'auto' and values['choice'].startswith('wave 1:')
+        assert values['coverage_now_1'] != 'n/a'
     finally:
         node.destroy_node()
 
@@ -505,3 +542,23 @@ def test_roll_monitor_peak_reads_by_name_and_timing():
                   for k, r in enumerate(rolls)]
     assert peak(msg, 'roll') == (0.3, -0.3, 2.0, 102.5)
     assert peak(msg, 'yaw') is None
+
+
+def test_roll_exceedance_probability_against_monte_carlo():
+    """The closed form equals a Monte Carlo of its error model and bounds every step's."""
+    from scipy.stats import norm
+    from ship_dmd_forecast.ros.roll_monitor import exceedance_probability
+    rng = np.random.default_rng(3)
+    steps = 64
+    forecast = 0.25 * np.sin(np.linspace(0.0, 3.0 * np.pi, steps))
+    sigma = np.linspace(0.02, 0.12, steps)
+    z = norm.ppf(0.95)
+    lower, upper = forecast - z * sigma, forecast + z * sigma
+    p = exceedance_probability(forecast, lower, upper, limit=0.3, level=0.9)
+    draws = forecast + sigma * rng.standard_normal((200_000, 1))       # one Z per forecast
+    simulated = np.mean(np.any(np.abs(draws) > 0.3, axis=1))
+    assert p == pytest.approx(simulated, abs=4 * np.sqrt(p * (1 - p) / 200_000) + 1e-4)
+    single = norm.sf((0.3 - forecast) / sigma) + norm.cdf((-0.3 - forecast) / sigma)
+    assert p >= single.max() - 1e-12
+    assert exceedance_probability(forecast, lower, upper, limit=5.0, level=0.9) < 1e-12
+    assert exceedance_probability(forecast + 1.0, lower + 1.0, upper + 1.0, 0.3, 0.9) == 1.0

@@ -56,19 +56,22 @@ class Probe:
         while time.monotonic() < end:
             rclpy.spin_once(self.node, timeout_sec=0.05)
 
-    def call(self, client, request, timeout=20.0):
-        """Call a service and return its response."""
-        assert client.wait_for_service(timeout_sec=timeout), f'{client.srv_name} not available'
-        future = client.call_async(request)
-        end = time.monotonic() + timeout
-        while not future.done() and time.monotonic() < end:
-            rclpy.spin_once(self.node, timeout_sec=0.05)
-        assert future.done(), f'{client.srv_name} did not answer'
-        return future.result()
+    def call(self, client, request, timeout=20.0, log=''):
+        """Call a service and return its response (the request is sent again if lost)."""
+        assert client.wait_for_service(timeout_sec=timeout), \
+            f'{client.srv_name} not available\n{log}'
+        for _ in range(3):
+            future = client.call_async(request)
+            end = time.monotonic() + timeout / 3
+            while not future.done() and time.monotonic() < end:
+                rclpy.spin_once(self.node, timeout_sec=0.05)
+            if future.done():
+                return future.result()
+        raise AssertionError(f'{client.srv_name} did not answer\n{log}')
 
-    def state(self):
+    def state(self, timeout=20.0, log=''):
         """Return the forecaster's lifecycle state id."""
-        return self.call(self.get_state, GetState.Request()).current_state.id
+        return self.call(self.get_state, GetState.Request(), timeout, log).current_state.id
 
     def transition(self, transition_id):
         """Request a transition and return whether it succeeded."""
@@ -95,7 +98,8 @@ def ros_context():
 def test_every_transition_from_another_process(ros_context, tmp_path):
     """Nothing is published unless active; forecasts resume after re-activation."""
     forecaster = ros2_run('forecaster', '--ros-args', '--params-file', share('config', 'kcs.yaml'),
-                          '-p', 'autostart:=false', '-p', 'niw:=1', '-p', 'nts:=0',
+                          '-p', 'autostart:=false', '-p', 'method:=paper', '-p', 'niw:=1',
+                          '-p', 'nts:=0',
                           '-p', 'input_qos:=reliable', '-p', 'qos_depth:=1000')
     replay = ros2_run('replay', str(BAG), '--rate', '1', '--loop', '--topics',
                       '/ship/odometry', '/ship/propeller')
@@ -105,7 +109,10 @@ def test_every_transition_from_another_process(ros_context, tmp_path):
         with Processes(tmp_path) as procs:
             procs.start('forecaster', forecaster)
             procs.start('replay', replay)
-            assert probe.state() == State.PRIMARY_STATE_UNCONFIGURED
+            # the first answer waits for the process to start up (imports, on a loaded machine)
+            time.sleep(2.0)
+            assert probe.state(timeout=90.0, log=procs.log('forecaster')) == \
+                State.PRIMARY_STATE_UNCONFIGURED
             # the contract's ranges are visible to `ros2 param describe`
             request = DescribeParameters.Request(names=['niw', 'te_tolerance'])
             niw, tolerance = probe.call(probe.describe, request).descriptors

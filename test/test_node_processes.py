@@ -105,7 +105,8 @@ def test_forecasts_arrive_at_the_wave_rate_with_layout_and_timing(ros_context, t
     period = 1.32     # config/kcs.yaml
     dt = period / 32
     forecaster = ros2_run('forecaster', '--ros-args', '--params-file', share('config', 'kcs.yaml'),
-                          '-p', 'use_sim_time:=true', '-p', 'input_qos:=reliable',
+                          '-p', 'method:=paper', '-p', 'use_sim_time:=true',
+                          '-p', 'input_qos:=reliable',
                           '-p', 'qos_depth:=1000')
     replay = ros2_run('replay', str(BAG), '--rate', str(rate), '--clock', '--duration',
                       str(duration), '--topics', '/ship/odometry', '/ship/propeller',
@@ -193,7 +194,8 @@ def test_forecasts_arrive_at_the_wave_rate_with_layout_and_timing(ros_context, t
 def test_sigterm_stops_looping_replay_and_forecaster_cleanly(tmp_path):
     """Sigterm stops looping replay and forecaster cleanly."""
     forecaster = ros2_run('forecaster', '--ros-args', '--params-file', share('config', 'kcs.yaml'),
-                          '-p', 'executor:=single_threaded', '-p', 'niw:=1')
+                          '-p', 'executor:=single_threaded', '-p', 'niw:=1',
+                          '-p', 'method:=paper')
     replay = ros2_run('replay', str(BAG), '--rate', '4', '--loop', '--duration', '2',
                       '--topics', '/ship/odometry', '/ship/propeller')
     with Processes(tmp_path) as procs:

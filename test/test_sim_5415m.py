@@ -206,17 +206,72 @@ def test_long_wave_limit_of_the_responses(mu_deg):
     pitch equals the longitudinal slope ``k a cos(mu)`` and the roll excitation equals
     ``rho g V GM k a sin(mu)``. The residual at ``k L = 0.31`` is the length averaging
     ``1 - (k L cos mu)^2 / 40`` and the Smith and draught factors ``~ 1 - k T``, i.e. a few
-    per cent, hence 5 %.
+    per cent, hence 5 %. Both the BEM transfer functions and the strip-theory reference obey
+    it (the BEM mesh volume is 0.2 % below the hull's). For the BEM the roll check is on the
+    Froude-Krylov part: diffraction adds a moment of the same order, ``-A42 g k a sin(mu)``
+    (about 40 % here). The coupled roll response is no closed form at speed: at these low
+    encounter frequencies the manoeuvring heel moments and the autopilot take part.
     """
     from ship_dmd_forecast.simulation.waves import IrregularWave
     k = 2.0 * math.pi / (20.0 * 142.0)
     mu = math.radians(mu_deg)
     wave = IrregularWave([1.0], [math.sqrt(G_STANDARD * k)], [0.0], mu)
-    tf = dtmb5415m._transfer_functions(wave, U0, mu)
-    # Complex coefficients multiply exp(i theta): heave in phase with the elevation, pitch
-    # (REP 103, bow down positive) = -d eta/dx_b, roll moment along +d eta/dy_b.
-    assert abs(tf['heave'][0] - 1.0) < 0.05
+    bem_tf = dtmb5415m._transfer_functions(wave, U0)
+    strip = dtmb5415m._strip_transfer_functions(wave, U0, mu)
+    h = dtmb5415m._hull()
+    kroll = 1025.0 * G_STANDARD * h['volume'] * h['gm'] * 1j * k * math.sin(mu)
     pitch_ref = -1j * k * math.cos(mu)
-    assert abs(tf['pitch'][0] - pitch_ref) < 0.05 * abs(pitch_ref) + 1e-12
-    kroll = 1025.0 * G_STANDARD * 8424.4 * 1.95 * 1j * k * math.sin(mu)
-    assert abs(tf['K'][0] - kroll) < 0.05 * abs(kroll)
+    fk = dtmb5415m.bem.table().froude_krylov(wave.omegas, mu)[0, 3]
+    for heave, pitch, roll_moment in ((bem_tf['heave'][0], bem_tf['pitch'][0], fk),
+                                      (strip['heave'][0], strip['pitch'][0], strip['K'][0])):
+        # Complex coefficients multiply exp(i theta): heave in phase with the elevation,
+        # pitch (REP 103, bow down positive) = -d eta/dx_b, roll moment along +d eta/dy_b.
+        assert abs(heave - 1.0) < 0.05
+        assert abs(pitch - pitch_ref) < 0.05 * abs(pitch_ref) + 1e-12
+        assert abs(roll_moment - kroll) < 0.05 * abs(kroll)
+
+
+def test_one_gm_everywhere(run):
+    """GM = KM - KG from the hull, the SIMMAN 1.95 m, in the metadata and in the dynamics."""
+    m = run.metadata
+    h = dtmb5415m._hull()
+    assert m['km_m'] == pytest.approx(m['kb_m'] + m['bm_m'], rel=1e-12)
+    assert m['gm_m'] == pytest.approx(m['km_m'] - m['kg_m'], rel=1e-12)
+    assert m['gm_m'] == pytest.approx(1.95, rel=0.01)
+    assert m['kg_m'] == pytest.approx(7.55, abs=0.01)
+    assert m['displacement_m3'] == pytest.approx(8424.4, rel=0.005)
+    # The roll natural frequency follows from that GM and the BEM added inertia.
+    ixx = h['mass'] * (0.37 * 19.06) ** 2
+    omega = math.sqrt(h['mass'] * G_STANDARD * m['gm_m']
+                      / (ixx * (1.0 + m['roll_added_inertia_ratio'])))
+    assert m['roll_natural_frequency_rad_s'] == pytest.approx(omega, rel=1e-9)
+
+
+def test_linear_run_matches_the_frequency_domain_prediction():
+    """
+    A linear-only run reproduces the linear BEM prediction of the same sea within 10 %.
+
+    The prediction sums ``|x_j|^2 / 2`` over the components with the frequency-dependent
+    coefficients at each ``|w_e|``; the time-domain run carries fixed coefficients plus the
+    per-component correction, the yaw wander and the rudder limits. The sea is the committed
+    long bag's (seed 5415, 7000 s): near the encounter fold many components share one
+    encounter frequency, so shorter records scatter by up to 20 % in heave (3000 s of seed 11
+    gave +19 %) although heave is the frequency-domain response itself.
+    """
+    rec = dtmb5415m.simulate(7000.0, 5415, linear=True)
+    pred = rec.metadata['linear_prediction_std']
+    skip = int(200.0 / DT)
+    assert np.std(rec.position[skip:, 2]) == pytest.approx(pred['heave_m'], rel=0.1)
+    pitch, roll = np.degrees(np.std(rec.euler[skip:, 1])), np.degrees(np.std(rec.euler[skip:, 0]))
+    assert pitch == pytest.approx(pred['pitch_deg'], rel=0.1)
+    assert roll == pytest.approx(pred['roll_deg'], rel=0.1)
+
+
+def test_short_crested_sea_decorrelates_roll_and_pitch():
+    """With cos-2s spreading (s = 10) roll and pitch correlate below 0.8 at zero lag."""
+    rec = dtmb5415m.simulate(1500.0, 5, spreading_s=10.0)
+    assert rec.metadata['spreading_s'] == 10.0
+    skip = int(200.0 / DT)
+    corr = np.corrcoef(rec.euler[skip:, 0], rec.euler[skip:, 1])[0, 1]
+    assert abs(corr) < 0.8
+    assert rec.metadata['max_abs_roll_deg'] < 45.0

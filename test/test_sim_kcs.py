@@ -401,3 +401,124 @@ def test_bad_input_raises(kwargs):
     args.update(kwargs)
     with pytest.raises(ValueError):
         kcs.simulate(**args)
+
+
+# --- first-order surge force, irregular sea, basin-like runs ----------------------------------
+
+def test_surge_froude_krylov_force_long_wave_limit():
+    """In long waves the surge force tends to -rho g V D_v times the wave slope along x."""
+    # lambda = 20 L: kappa L = 0.31, so the sectional-area sum is within 1 % of the volume and
+    # X -> -int dp/dx dV = -rho g D_v V d(eta)/dx (p = rho g eta e^{kz} at the hull).
+    wave = RegularWave.from_length(0.02, 20.0 * kcs.L, math.radians(150.0), phase_rad=0.3)
+    model = kcs._Model(kcs.self_propulsion_rps(), wave)
+    x, dx, b, _ = kcs._hull_shape()
+    draught = kcs.VOLUME / float(np.sum(b * dx))
+    depth = (1.0 - math.exp(-wave.k * draught)) / (wave.k * draught)
+    for t, xe, ye, yaw in ((0.0, 0.0, 0.0, 0.0), (1.3, 2.0, -1.0, 0.7), (4.1, -3.0, 5.0, 2.5)):
+        x1 = model.wave_terms(t, xe, ye, yaw, 0.0, 0.0)[-1]
+        sx, sy = wave.slope(t, xe, ye)
+        slope_along = float(sx) * math.cos(yaw) + float(sy) * math.sin(yaw)
+        expected = -kcs.RHO * G_STANDARD * depth * kcs.VOLUME * slope_along
+        assert x1 == pytest.approx(expected, rel=0.02, abs=1e-3 * abs(expected) + 1e-9)
+
+
+def test_multi_component_path_equals_single_component_path():
+    """The vectorised sea path equals the single-wave path (second component of height 0)."""
+    from ship_dmd_forecast.simulation.waves import IrregularWave
+    regular = RegularWave.from_length(0.045, kcs.L, math.pi, phase_rad=1.1)
+    pair = IrregularWave([regular.amplitude, 0.0], [regular.omega, 3.0], [1.1, 0.0], math.pi)
+    one = kcs._Model(10.7, regular)
+    two = kcs._Model(10.7, pair)
+    assert not one.multi and two.multi
+    rng = np.random.default_rng(4)
+    for _ in range(20):
+        args = (rng.uniform(0, 50), rng.uniform(-5, 5), rng.uniform(-5, 5),
+                rng.uniform(-math.pi, math.pi), rng.uniform(-0.02, 0.02), rng.uniform(-0.03, 0.03))
+        np.testing.assert_allclose(two.wave_terms(*args), one.wave_terms(*args),
+                                   rtol=1e-9, atol=1e-12)
+
+
+def test_surge_oscillates_at_the_encounter_frequency(wavy, calm):
+    """Surge velocity carries over 2 % of its steady-turn variance in the encounter band."""
+    fraction, std = kcs.surge_encounter_fraction(wavy)
+    print('waves: u at the encounter frequency %.1f %% of the steady-turn variance, '
+          'std %.1f mm/s' % (100.0 * fraction, 1000.0 * std))
+    assert fraction >= 0.02
+    # Order of magnitude: FK amplitude rho g a k V |SA| D_v ~ 5-15 N on 87 kg at w_e ~ 5 rad/s
+    # gives 10-35 mm/s; calm water has no such content.
+    assert 0.005 < std < 0.05
+    i0 = int(np.searchsorted(calm.time, calm.metadata['rudder_execute_s']))
+    turn = -(calm.euler[:, 2] - calm.euler[i0, 2])
+    t_from = calm.time[int(np.argmax(turn >= 2.0 * math.pi))]
+    calm_fraction, _ = kcs.band_fraction(calm.time, calm.body_velocity[:, 0], (3.2, 7.6),
+                                         t_from)
+    assert calm_fraction < 1e-4
+
+
+@pytest.fixture(scope='module')
+def irregular():
+    """Basin-like run in the JONSWAP sea: 10 s approach, then about two circles, 150 s."""
+    return kcs.simulate(150.0, seed=9, sea='jonswap')
+
+
+def test_jonswap_sea_has_the_regular_wave_height_and_mean_period(irregular):
+    """Hs equals the regular H, the drawn mean period T1 the regular period (2 %)."""
+    md = irregular.metadata
+    period = 2.0 * math.pi / math.sqrt(2.0 * math.pi * G_STANDARD / kcs.L)
+    assert md['sea_state'] == 'jonswap'
+    assert md['hs_m'] == pytest.approx(kcs.L / 60.0, rel=1e-12)
+    assert md['target_mean_period_s'] == pytest.approx(period, rel=1e-12)
+    assert md['mean_wave_period_s'] == pytest.approx(period, rel=0.02)
+    # DNV-RP-C205 (2010) 3.5.5: T1 = (0.7303 + 0.04936 g - 0.006556 g^2 + 0.000361 g^3) Tp.
+    g = md['gamma']
+    ratio = 0.7303 + 0.04936 * g - 0.006556 * g ** 2 + 0.000361 * g ** 3
+    # 2 %: the drawn band stops at 4 wp, which lowers m1 and raises T1 / Tp by 1 %.
+    assert md['tp_s'] == pytest.approx(period / ratio, rel=0.02)
+    comp = md['wave_components']
+    amps = np.array(comp['amplitudes_m'])
+    assert 4.0 * math.sqrt(0.5 * np.sum(amps ** 2)) == pytest.approx(md['hs_m'], rel=1e-9)
+    # The recorded elevation is the documented component sum at the ship.
+    from ship_dmd_forecast.simulation.waves import IrregularWave
+    wave = IrregularWave(amps, comp['omegas_rad_s'], comp['phases_rad'],
+                         math.radians(md['wave_heading_deg']))
+    ref = wave.elevation(irregular.time, irregular.position[:, 0], irregular.position[:, 1])
+    np.testing.assert_allclose(irregular.wave_elevation, ref, atol=1e-12)
+    assert 1.2 <= md['mean_encounter_period_s'] <= 1.4
+
+
+def test_jonswap_run_turns_and_oscillates(irregular):
+    """Two circles in 150 s, broadband motions and u at the encounter frequency."""
+    i0 = int(np.searchsorted(irregular.time, irregular.metadata['rudder_execute_s']))
+    turns = abs(irregular.euler[-1, 2] - irregular.euler[i0, 2]) / (2.0 * math.pi)
+    assert 2.0 <= turns <= 3.0
+    fraction, _ = kcs.surge_encounter_fraction(irregular)
+    assert fraction >= 0.02
+    assert np.max(np.abs(np.degrees(irregular.euler[:, :2]))) < 10.0
+    assert np.max(np.abs(irregular.position[:, 2])) < irregular.metadata['hs_m']
+
+
+def test_basin_noise_model_units():
+    """The basin noise model is the documented table in SI units and radians."""
+    std = kcs.BASIN_SENSOR_NOISE['std']
+    assert set(std) == set(kc.BASIN_NOISE_STD)
+    assert std['roll'] == pytest.approx(math.radians(0.02))
+    assert std['x'] == pytest.approx(1e-3) and std['thrust'] == pytest.approx(0.02)
+
+
+def test_command_line_writes_a_bag(tmp_path, capsys):
+    """--seed and --duration reach the simulator; --out writes a readable bag."""
+    from ship_dmd_forecast.bagio.reader import read_bag
+    assert kcs.main(['--duration', '12', '--seed', '5', '--noise', 'basin',
+                     '--out', str(tmp_path / 'run')]) == 0
+    out = capsys.readouterr().out
+    assert 'seed 5, 12 s' in out
+    data = read_bag(tmp_path / 'run')
+    assert data.metadata['run']['seed'] == 5
+    assert data.metadata['duration_s'] == pytest.approx(12.0)
+    assert data.metadata['noise']['std']['u'] == kc.BASIN_NOISE_STD['u']
+
+
+def test_bad_sea_raises():
+    """An unknown sea type is refused."""
+    with pytest.raises(ValueError):
+        kcs.simulate(5.0, seed=0, sea='bretschneider')

@@ -3,7 +3,7 @@ rosbag2_bagfile_information:
   compression_mode: ''
   custom_data:
     case: kcs
-    mean_encounter_period_s: '1.3188033414966214'
+    mean_encounter_period_s: '1.3188805359521922'
     noise: none
     seed: '2305'
     ship_dmd_forecast.metadata: '{"bag": "kcs_turning_circle", "case": "kcs", "child_frame_id":
@@ -13,38 +13,39 @@ rosbag2_bagfile_information:
       else cubic spline (motions, propeller) and linear (rudder); yaw unwrapped first",
       "noise": null, "noise_seed": null, "precision": "float32", "quaternion": "REP
       103 z-y-x Euler angles, yaw wrapped to (-pi, pi]", "record_step_s": 0.01, "run":
-      {"case": "kcs", "dmd_step_s": 0.04121260442176942, "mean_encounter_period_s":
-      1.3188033414966214, "nominal_speed_m_s": 0.8078004873077269, "samples_per_wave":
-      32, "sea_state": {"wave_heading_deg": 180.0, "wave_height_m": 0.04499217527386542,
-      "wave_length_m": 2.699530516431925, "wave_number_rad_m": 2.327510383355221,
-      "wave_omega_rad_s": 4.7775600154190085, "wave_phase_rad": 1.0151134572914435,
-      "waves": true}, "seed": 2305, "simulator_version": "kcs-mmg-2ts-1.0"}, "simulation":
-      {"breadth_m": 0.3779342723004695, "case": "kcs", "draught_m": 0.1267605633802817,
-      "dt_s": 0.01, "encounter_frequency_max_rad_s": 6.508890601650575, "encounter_frequency_min_rad_s":
-      3.9127999102326356, "encounter_frequency_range_rad_s": [3.9127999102326356,
-      6.508890601650575], "froude": 0.157, "guess_inputs": {"added_resistance_head":
+      {"case": "kcs", "dmd_step_s": 0.04121501674850601, "mean_encounter_period_s":
+      1.3188805359521922, "nominal_speed_m_s": 0.8078004873077269, "samples_per_wave":
+      32, "sea_state": {"sea_state": "regular", "wave_heading_deg": 180.0, "wave_height_m":
+      0.04499217527386542, "wave_length_m": 2.699530516431925, "wave_number_rad_m":
+      2.327510383355221, "wave_omega_rad_s": 4.7775600154190085, "wave_phase_rad":
+      1.0151134572914435, "waves": true}, "seed": 2305, "simulator_version": "kcs-mmg-2ts-2.0"},
+      "simulation": {"breadth_m": 0.3779342723004695, "case": "kcs", "draught_m":
+      0.1267605633802817, "dt_s": 0.01, "encounter_frequency_max_rad_s": 6.565909449316024,
+      "encounter_frequency_min_rad_s": 3.83164739142806, "encounter_frequency_range_rad_s":
+      [3.83164739142806, 6.565909449316024], "froude": 0.157, "guess_inputs": {"added_resistance_head":
       3.0, "drift_force_beam": 0.03, "drift_moment": 0.008, "gm_full_m": 0.6, "heave_damping_ratio":
       0.3, "kg_full_m": 12.96, "kxx_over_b": 0.4, "pitch_damping_ratio": 0.35, "roll_damping_ratio":
       0.06}, "initial_heading_offset_rad": 0.004571402903683766, "initial_speed_offset_m_s":
       -0.0017197221237203854, "lpp_m": 2.699530516431925, "mean_encounter_period_s":
-      1.3188033414966214, "model": "MMG 3-DOF (Yasukawa & Yoshimura 2015) + 1-DOF
+      1.3188805359521922, "model": "MMG 3-DOF (Yasukawa & Yoshimura 2015) + 1-DOF
       roll, KCS coefficients of Yoshimura, Ueno & Tsukada (2008); two-time-scale wave
-      effects (Yasukawa 2023; Zhang, Zou & Deng 2017)", "model_scale": 85.2, "nominal_speed_m_s":
-      0.8078004873077269, "propeller_rps": 10.710609188202486, "reference_point":
-      "midship, still waterline", "rudder_deg_starboard": 35.0, "rudder_execute_s":
-      10.0, "seed": 2305, "simulator_version": "kcs-mmg-2ts-1.0", "wave_heading_deg":
-      180.0, "wave_height_m": 0.04499217527386542, "wave_length_m": 2.699530516431925,
-      "wave_number_rad_m": 2.327510383355221, "wave_omega_rad_s": 4.7775600154190085,
-      "wave_phase_rad": 1.0151134572914435, "waves": true, "yaw_continuous": true},
-      "stamp_epoch_ns": 0, "stamps": "header stamp = bag receive time = simulated
-      time [ns] + stamp_epoch_ns", "topics": {"odometry": {"fields": ["x", "y", "z",
-      "qx", "qy", "qz", "qw", "u", "v", "w", "p", "q", "r"], "message_count": 60001,
-      "offset_s": 0.0, "rate_hz": 100.0, "topic": "/ship/odometry", "type": "nav_msgs/msg/Odometry"},
-      "propeller": {"fields": ["thrust", "torque"], "message_count": 30000, "offset_s":
-      0.007, "rate_hz": 50.0, "topic": "/ship/propeller", "type": "geometry_msgs/msg/WrenchStamped"},
+      effects (Yasukawa 2023; Zhang, Zou & Deng 2017); first-order Froude-Krylov surge
+      force", "model_scale": 85.2, "nominal_speed_m_s": 0.8078004873077269, "propeller_rps":
+      10.710609188202486, "reference_point": "midship, still waterline", "rudder_deg_starboard":
+      35.0, "rudder_execute_s": 10.0, "sea_state": "regular", "seed": 2305, "simulator_version":
+      "kcs-mmg-2ts-2.0", "wave_heading_deg": 180.0, "wave_height_m": 0.04499217527386542,
+      "wave_length_m": 2.699530516431925, "wave_number_rad_m": 2.327510383355221,
+      "wave_omega_rad_s": 4.7775600154190085, "wave_phase_rad": 1.0151134572914435,
+      "waves": true, "yaw_continuous": true}, "stamp_epoch_ns": 0, "stamps": "header
+      stamp = bag receive time = simulated time [ns] + stamp_epoch_ns", "topics":
+      {"odometry": {"fields": ["x", "y", "z", "qx", "qy", "qz", "qw", "u", "v", "w",
+      "p", "q", "r"], "message_count": 60001, "offset_s": 0.0, "rate_hz": 100.0, "topic":
+      "/ship/odometry", "type": "nav_msgs/msg/Odometry"}, "propeller": {"fields":
+      ["thrust", "torque"], "message_count": 30000, "offset_s": 0.007, "rate_hz":
+      50.0, "topic": "/ship/propeller", "type": "geometry_msgs/msg/WrenchStamped"},
       "rudder": {"fields": ["rudder"], "message_count": 24000, "offset_s": 0.013,
       "rate_hz": 40.0, "topic": "/ship/rudder", "type": "sensor_msgs/msg/JointState"}}}'
-    simulator_version: kcs-mmg-2ts-1.0
+    simulator_version: kcs-mmg-2ts-2.0
   duration:
     nanoseconds: 600000000000
   files:

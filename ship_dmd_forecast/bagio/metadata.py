@@ -9,12 +9,22 @@ to ``metadata.yaml`` ``custom_data`` under :data:`CUSTOM_DATA_KEY`. :func:`read_
 reads it back (sidecar first); :func:`encounter_period` and :func:`describe` read the keys the
 writer writes, and no other.
 """
+import hashlib
 import json
 
 #: Name of the JSON metadata file inside every bag directory.
 SIDECAR_NAME = 'ship_dmd_forecast.json'
 #: ``custom_data`` key of metadata.yaml holding the same JSON text as the sidecar.
 CUSTOM_DATA_KEY = 'ship_dmd_forecast.metadata'
+
+
+def file_sha256(path):
+    """Return the SHA-256 hex digest of a file, read in 1 MiB blocks."""
+    digest = hashlib.sha256()
+    with open(path, 'rb') as stream:
+        for block in iter(lambda: stream.read(1 << 20), b''):
+            digest.update(block)
+    return digest.hexdigest()
 
 
 def read_run_metadata(directory, custom_data=None):

@@ -241,6 +241,63 @@ def make_figures(bags, out):
     return written
 
 
+def plot_strip_vs_bem(path, heading_deg=300.0, froude=0.33):
+    """
+    Compare the 5415M strip-theory reference with the committed BEM table.
+
+    Four panels over the wave frequency at the bag's heading and speed: heave added mass
+    (BEM at the encounter frequency against the constant strip value), heave and pitch
+    response amplitude operators, and the roll excitation moment.
+
+    Parameters
+    ----------
+    path : str or Path
+        Output PNG file.
+    heading_deg : float, optional
+        Relative wave heading [deg] (0 = following).
+    froude : float, optional
+        Froude number [-].
+
+    """
+    import math
+    from ship_dmd_forecast.simulation import dtmb5415m
+    from ship_dmd_forecast.simulation.waves import G_STANDARD, IrregularWave
+    plt = _pyplot()
+    u0 = froude * math.sqrt(G_STANDARD * dtmb5415m.LPP)
+    mu = math.radians(heading_deg)
+    w = np.linspace(0.3, 1.6, 131)
+    wave = IrregularWave(np.ones_like(w), w, np.zeros_like(w), mu)
+    bem_tf = dtmb5415m._transfer_functions(wave, u0)
+    strip = dtmb5415m._strip_transfer_functions(wave, u0, mu)
+    h = dtmb5415m._hull()
+    table = dtmb5415m.bem.table()
+    a_bem, _ = table.radiation(bem_tf['omega_e'])
+    k = w ** 2 / G_STANDARD
+    fig, axes = plt.subplots(2, 2, figsize=(10, 6.5), sharex=True)
+    panels = (
+        ('heave added mass / displacement mass', a_bem[:, 2, 2] / h['mass'],
+         np.full_like(w, strip['a33'] / h['mass'])),
+        ('heave RAO [m/m]', np.abs(bem_tf['heave']), np.abs(strip['heave'])),
+        ('pitch RAO / wave slope [-]', np.abs(bem_tf['pitch']) / k,
+         np.abs(strip['pitch']) / k),
+        ('roll excitation [MN m per m]', np.abs(bem_tf['exc'][:, 3]) / 1e6,
+         np.abs(strip['K']) / 1e6),
+    )
+    for ax, (label, bem_curve, strip_curve) in zip(axes.ravel(), panels):
+        ax.plot(w, bem_curve, label='BEM (capytaine table)')
+        ax.plot(w, strip_curve, '--', label='strip theory (previous model)')
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    for ax in axes[1]:
+        ax.set_xlabel('wave frequency [rad/s]')
+    axes[0, 0].legend()
+    fig.suptitle('5415M, Fr %.2f, waves %g deg (0 = following): radiation at |w_e|, '
+                 'excitation at w' % (froude, heading_deg))
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
 def main(argv=None):
     """Command-line entry point: draw the overview figures."""
     parser = argparse.ArgumentParser(description='Overview figures of the committed bags.')
@@ -249,6 +306,9 @@ def main(argv=None):
     args = parser.parse_args(argv)
     for path in make_figures(args.bags, args.out):
         print(path)
+    path = Path(args.out) / '5415m_strip_vs_bem.png'
+    plot_strip_vs_bem(path)
+    print(path)
     return 0
 
 

@@ -16,14 +16,17 @@ Both reduce messages with :func:`ship_dmd_forecast.messages.fields_from_message`
 vectorised equivalent) so the field layout is :data:`~ship_dmd_forecast.messages.FIELDS`.
 """
 from dataclasses import dataclass, field
-import hashlib
 from pathlib import Path
 import struct
 
 import numpy as np
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import get_typestore, Stores
-from ship_dmd_forecast.bagio.metadata import read_run_metadata, SIDECAR_NAME
+from ship_dmd_forecast.bagio.metadata import file_sha256, read_run_metadata, SIDECAR_NAME
+from ship_dmd_forecast.bagio.recovery import mcap_is_complete, recovered_information
+from ship_dmd_forecast.bagio.recovery import scan_mcap, warn
+from ship_dmd_forecast.bagio.reindex import REINDEXED_KEY, storage_file
+from ship_dmd_forecast.executable import UnreadableInput
 from ship_dmd_forecast.messages import FIELDS, fields_from_message, NS, RUDDER_JOINT
 from ship_dmd_forecast.messages import stamp_ns, TOPICS
 import yaml
@@ -119,34 +122,91 @@ def _bag_dir(path):
     if not path.exists():
         raise ValueError(f'bag {path} does not exist')
     if path.is_file():
-        if path.suffix != '.mcap' or not (path.parent / 'metadata.yaml').exists():
+        if path.suffix != '.mcap':
             raise ValueError(f'{path} is not a rosbag2 bag directory or its .mcap file')
         path = path.parent
-    if not (path / 'metadata.yaml').is_file():
-        raise ValueError(f'{path} is not a rosbag2 bag: metadata.yaml is missing')
+    if not (path / 'metadata.yaml').is_file() and not any(path.glob('*.mcap')):
+        raise ValueError(f'{path} is not a rosbag2 bag: no metadata.yaml and no .mcap file')
     return path
 
 
-def _bag_metadata(directory, verify):
+def _damaged(directory):
+    """Return the MCAP file to recover (cut, unfinished or without metadata), else None."""
+    _, mcap_path = storage_file(directory)
+    if not (directory / 'metadata.yaml').is_file():
+        return mcap_path
+    return None if mcap_is_complete(mcap_path) else mcap_path
+
+
+def _bag_metadata(directory, verify, damaged=False):
     """Return (rosbag2 information dict, run metadata dict) of a bag directory."""
-    try:
-        text = (directory / 'metadata.yaml').read_text(encoding='utf-8')
-        information = yaml.safe_load(text)['rosbag2_bagfile_information']
-        custom_data = information.get('custom_data')
-    except (OSError, UnicodeDecodeError, yaml.YAMLError, KeyError, TypeError,
-            AttributeError) as error:
-        raise ValueError(f'bag {directory}: unreadable metadata.yaml ({error})') from None
+    information, custom_data = {}, None
+    if (directory / 'metadata.yaml').is_file() or not damaged:
+        try:
+            text = (directory / 'metadata.yaml').read_text(encoding='utf-8')
+            information = yaml.safe_load(text)['rosbag2_bagfile_information']
+            custom_data = information.get('custom_data')
+        except (OSError, UnicodeDecodeError, yaml.YAMLError, KeyError, TypeError,
+                AttributeError) as error:
+            if not damaged:
+                raise ValueError(f'bag {directory}: unreadable metadata.yaml ({error})') \
+                    from None
+            information, custom_data = {}, None
     metadata = read_run_metadata(directory, custom_data)
     if verify and 'storage_sha256' in metadata:
         storage = directory / Path(metadata.get('storage_file', '')).name
         try:
-            digest = hashlib.sha256(storage.read_bytes()).hexdigest()
+            digest = file_sha256(storage)
         except OSError as error:
             raise ValueError(f'bag {directory}: storage file unreadable ({error})') from None
         if digest != metadata['storage_sha256']:
-            raise ValueError(f'bag {directory}: {storage.name} does not match the SHA-256 '
-                             f'recorded in {SIDECAR_NAME} (damaged or modified file)')
+            if damaged or digest == (custom_data or {}).get(REINDEXED_KEY):
+                warn('warning', f'bag {directory}: {storage.name} no longer matches the '
+                     f'SHA-256 recorded in {SIDECAR_NAME} (recovered or reindexed file)')
+            else:
+                raise ValueError(f'bag {directory}: {storage.name} does not match the '
+                                 f'SHA-256 recorded in {SIDECAR_NAME} (damaged or modified '
+                                 'file)')
     return information, metadata
+
+
+def recover_messages(directory, mcap_path, prog='warning'):
+    """
+    Scan a cut or summary-less MCAP file and say on stderr how much was recovered.
+
+    Parameters
+    ----------
+    directory : Path
+        Bag directory.
+    mcap_path : Path
+        Its storage file.
+    prog : str
+        Prefix of the stderr line.
+
+    Returns
+    -------
+    (RecoveredMcap, dict)
+        The scan, and ``{topic: [(log_time_ns, raw), ...]}`` in log-time order.
+
+    Raises
+    ------
+    UnreadableInput
+        If nothing is recoverable or the file is not MCAP.
+
+    """
+    recovered = scan_mcap(mcap_path)
+    if not recovered.messages:
+        raise UnreadableInput(f'bag {directory}: nothing recoverable ({recovered.describe()})')
+    warn(prog, f'bag {directory}: {recovered.describe()}')
+    by_channel = {cid: [] for cid in recovered.channels}
+    for message in recovered.messages:
+        if message.channel_id in by_channel:
+            by_channel[message.channel_id].append((message.log_time, message.data))
+    messages = {}
+    for cid, items in by_channel.items():
+        items.sort(key=lambda item: item[0])
+        messages.setdefault(recovered.channels[cid].topic, []).extend(items)
+    return recovered, messages
 
 
 def _info(information):
@@ -290,6 +350,27 @@ def _decode_per_message(kind, msgtype, raws):
     return stamps, values, frame_id
 
 
+def _read_rosbags(directory, topics, required):
+    """Return (selected kinds, raws, receive times) of a complete bag, read with rosbags."""
+    try:
+        with Reader(directory) as reader:
+            available = {c.topic: c.msgtype for c in reader.connections}
+            selected = _select(available, topics, required)
+            connections = {c.topic: c for c in reader.connections
+                           if c.topic in selected.values()}
+            raws = {name: [] for name in connections}
+            receive = {name: [] for name in connections}
+            for connection, timestamp, raw in reader.messages(list(connections.values())):
+                raws[connection.topic].append(raw)
+                receive[connection.topic].append(timestamp)
+    except ValueError:
+        raise
+    except Exception as error:  # rosbags and storage errors of a corrupt bag
+        raise ValueError(f'bag {directory} cannot be read: {type(error).__name__}: {error}') \
+            from None
+    return selected, raws, receive
+
+
 def read_bag(path, required=REQUIRED_KINDS, topics=None, verify=True):
     """
     Read a rosbag2 bag with rosbags.
@@ -320,24 +401,17 @@ def read_bag(path, required=REQUIRED_KINDS, topics=None, verify=True):
 
     """
     directory = _bag_dir(path)
-    information, metadata = _bag_metadata(directory, verify)
-    info = _info(information)
-    try:
-        with Reader(directory) as reader:
-            available = {c.topic: c.msgtype for c in reader.connections}
-            selected = _select(available, topics, required)
-            connections = {c.topic: c for c in reader.connections
-                           if c.topic in selected.values()}
-            raws = {name: [] for name in connections}
-            receive = {name: [] for name in connections}
-            for connection, timestamp, raw in reader.messages(list(connections.values())):
-                raws[connection.topic].append(raw)
-                receive[connection.topic].append(timestamp)
-    except ValueError:
-        raise
-    except Exception as error:  # rosbags and storage errors of a corrupt bag
-        raise ValueError(f'bag {directory} cannot be read: {type(error).__name__}: {error}') \
-            from None
+    damaged = _damaged(directory)
+    information, metadata = _bag_metadata(directory, verify, damaged is not None)
+    if damaged is not None:
+        recovered, messages = recover_messages(directory, damaged)
+        info = _info(information or recovered_information(recovered))
+        selected = _select(recovered.topics(), topics, required)
+        raws = {name: [raw for _, raw in messages.get(name, [])] for name in selected.values()}
+        receive = {name: [t for t, _ in messages.get(name, [])] for name in selected.values()}
+    else:
+        info = _info(information)
+        selected, raws, receive = _read_rosbags(directory, topics, required)
     result = {}
     for kind, name in selected.items():
         msgtype = TOPICS[kind][1]
@@ -374,6 +448,23 @@ def _mcap_file(directory, information):
     return mcap_path
 
 
+def _mcap_topics(directory, selected, required, rows, stamps, receive, frames):
+    """Return the :class:`TopicData` by kind of messages decoded with ``mcap_ros2``."""
+    result = {}
+    for kind, name in selected.items():
+        if not rows[name]:
+            if kind in required:
+                raise ValueError(f'bag {directory}: required topic {name} has no messages')
+            continue
+        result[kind] = TopicData(kind=kind, topic=name, msgtype=TOPICS[kind][1],
+                                 fields=FIELDS[kind],
+                                 stamps_ns=np.asarray(stamps[name], dtype=np.int64),
+                                 receive_ns=np.asarray(receive[name], dtype=np.int64),
+                                 values=np.vstack(rows[name]), frame_id=frames[name],
+                                 decode='mcap_ros2')
+    return result
+
+
 def read_bag_mcap(path, required=REQUIRED_KINDS, topics=None, verify=True):
     """
     Read a bag with the ``mcap`` library and the ``mcap_ros2`` decoder.
@@ -408,7 +499,11 @@ def read_bag_mcap(path, required=REQUIRED_KINDS, topics=None, verify=True):
     from mcap_ros2.decoder import DecoderFactory
 
     directory = _bag_dir(path)
-    information, metadata = _bag_metadata(directory, verify)
+    damaged = _damaged(directory)
+    information, metadata = _bag_metadata(directory, verify, damaged is not None)
+    if damaged is not None:
+        return _read_recovered_mcap(directory, damaged, metadata, information, required,
+                                    topics)
     mcap_path = _mcap_file(directory, information)
     try:
         with open(mcap_path, 'rb') as stream:
@@ -449,16 +544,49 @@ def read_bag_mcap(path, required=REQUIRED_KINDS, topics=None, verify=True):
     except Exception as error:  # mcap, decompression and decoding errors of a corrupt bag
         raise ValueError(f'bag {directory} cannot be read: {type(error).__name__}: {error}') \
             from None
-    result = {}
-    for kind, name in selected.items():
-        if not rows[name]:
-            if kind in required:
-                raise ValueError(f'bag {directory}: required topic {name} has no messages')
-            continue
-        result[kind] = TopicData(kind=kind, topic=name, msgtype=TOPICS[kind][1],
-                                 fields=FIELDS[kind],
-                                 stamps_ns=np.asarray(stamps[name], dtype=np.int64),
-                                 receive_ns=np.asarray(receive[name], dtype=np.int64),
-                                 values=np.vstack(rows[name]), frame_id=frames[name],
-                                 decode='mcap_ros2')
-    return BagData(path=directory, topics=result, metadata=metadata, info=info)
+    topics = _mcap_topics(directory, selected, required, rows, stamps, receive, frames)
+    return BagData(path=directory, topics=topics, metadata=metadata, info=info)
+
+
+def _read_recovered_mcap(directory, mcap_path, metadata, information, required, topics):
+    """Decode the recovered messages of a damaged bag with ``mcap_ros2`` (read_bag_mcap)."""
+    from mcap_ros2.decoder import DecoderFactory
+
+    recovered = scan_mcap(mcap_path)
+    if not recovered.messages:
+        raise UnreadableInput(f'bag {directory}: nothing recoverable ({recovered.describe()})')
+    warn('warning', f'bag {directory}: {recovered.describe()}')
+    embedded = {}
+    if 'rosbag2' in recovered.metadata:
+        embedded = yaml.safe_load(recovered.metadata['rosbag2']['serialized_metadata']) or {}
+    info = _info(embedded or information or recovered_information(recovered))
+    info['chunk_compression'] = sorted({c.record.compression for c in recovered.chunks})
+    info['profile'] = recovered.header.profile
+    selected = _select(recovered.topics(), topics, required)
+    kinds = {name: kind for kind, name in selected.items()}
+    channels = {cid: c for cid, c in recovered.channels.items() if c.topic in kinds}
+    for channel in channels.values():
+        if channel.message_encoding != 'cdr':
+            raise ValueError(f'topic {channel.topic} is encoded as {channel.message_encoding}, '
+                             'not cdr')
+    factory = DecoderFactory()
+    decoders = {cid: factory.decoder_for('cdr', recovered.schemas[c.schema_id])
+                for cid, c in channels.items()}
+    rows = {name: [] for name in kinds}
+    stamps = {name: [] for name in kinds}
+    receive = {name: [] for name in kinds}
+    frames = {}
+    try:
+        for message in sorted((m for m in recovered.messages if m.channel_id in channels),
+                              key=lambda m: m.log_time):
+            name = channels[message.channel_id].topic
+            decoded = decoders[message.channel_id](message.data)
+            rows[name].append(fields_from_message(kinds[name], decoded))
+            stamps[name].append(stamp_ns(decoded))
+            receive[name].append(message.log_time)
+            frames.setdefault(name, decoded.header.frame_id)
+    except Exception as error:  # decoding errors of a corrupt message
+        raise ValueError(f'bag {directory}: undecodable message ({type(error).__name__}: '
+                         f'{error})') from None
+    topics = _mcap_topics(directory, selected, required, rows, stamps, receive, frames)
+    return BagData(path=directory, topics=topics, metadata=metadata, info=info)

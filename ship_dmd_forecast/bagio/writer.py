@@ -31,7 +31,6 @@ stored in ``metadata.yaml`` ``custom_data`` under :data:`CUSTOM_DATA_KEY`, with 
 string entries for quick inspection.
 
 """
-import hashlib
 import json
 import math
 from pathlib import Path
@@ -41,7 +40,7 @@ import numpy as np
 from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
 from rosbags.typesys import get_typestore, Stores
 from scipy.interpolate import CubicSpline
-from ship_dmd_forecast.bagio.metadata import CUSTOM_DATA_KEY, SIDECAR_NAME
+from ship_dmd_forecast.bagio.metadata import CUSTOM_DATA_KEY, file_sha256, SIDECAR_NAME
 from ship_dmd_forecast.config import SAMPLES_PER_WAVE
 from ship_dmd_forecast.messages import euler_to_quaternion, FIELDS, NS, RUDDER_JOINT, TOPICS
 
@@ -516,7 +515,7 @@ def write_bag(record, path, rates_hz=None, noise=None, seed=0, offsets_s=None, n
     # MCAP chunk CRCs, so this is what lets a reader detect a damaged file.
     storage = path / f'{path.name}.mcap'
     metadata = dict(metadata, storage_file=storage.name,
-                    storage_sha256=hashlib.sha256(storage.read_bytes()).hexdigest())
+                    storage_sha256=file_sha256(storage))
     (path / SIDECAR_NAME).write_text(json.dumps(metadata, indent=1, sort_keys=True) + '\n',
                                      encoding='utf-8')
     return metadata

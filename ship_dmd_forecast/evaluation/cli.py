@@ -8,6 +8,19 @@ Usage::
     evaluate BAG [BAG ...] --config config/5415m.yaml --out results/5415m
         [--niw 1 2 4 8] [--now 1 2 4] [--nde 0 1 2 3 4] [--nts 0 2 4 8 16]
         [--samples 1001] [--seed 0] [--workers 2] [--scheduler tcp://host:port]
+        [--methods admd hankel persistence periodic_persistence channel_ar var
+                   window_mean auto] [--history-waves 64]
+
+A table of your own (CSV/TSV, NPZ or MATLAB ``.mat``) may stand in for a bag, with the
+options of ``convert`` (:mod:`ship_dmd_forecast.bagio.convert`)::
+
+    evaluate series.csv --time COL --column VAR=COL[:UNIT] [--column ...] [--delimiter D]
+        --config my_case.yaml --out results/mine
+
+It is converted into a temporary bag named after the file's stem and evaluated exactly as
+that bag would be, so the study equals ``convert series.csv series`` then ``evaluate
+series``. The configured variables must all come from the data (not from neutral fill
+values), for a table and for a converted bag alike.
 
 (``ros2 run ship_dmd_forecast evaluate ...`` after ``colcon build``.) Bags are read and
 resampled with :func:`ship_dmd_forecast.bagio.resample.resample_bag`, the code the forecaster
@@ -17,7 +30,9 @@ node uses; the parameter file is validated by the node's contract
 * ``study.csv``: the tidy table, one row per window and setup
   (:func:`ship_dmd_forecast.evaluation.table.write_table`);
 * ``summary.json``: medians, quartiles, best setups per NIW/NOW, baselines and the
-  improvement of the best ADMD, metric consistency, modal analysis;
+  improvement of the best ADMD, every method's skill against the best baseline and
+  persistence with paired tests, the auto forecaster's interval coverage and width,
+  metric consistency, modal analysis;
 * ``provenance.json``: bags (paths, SHA-256, run metadata), seed, design, versions;
 * ``figures/``: the paper's six figure families per bag, and ``report.md``.
 
@@ -25,8 +40,8 @@ Exit status: 0 on success, 2 on bad input (unreadable or corrupt bag, missing to
 record too short for the requested windows, bad options), with a one-line message.
 """
 import argparse
+import dataclasses
 import datetime
-import hashlib
 import json
 import os
 import pathlib
@@ -37,7 +52,9 @@ import sys
 import numpy as np
 
 from .. import evaluation as study
-from ..bagio.metadata import describe, read_run_metadata
+from ..bagio import convert
+from ..bagio.convert import add_table_options
+from ..bagio.metadata import describe, file_sha256, read_run_metadata
 from ..bagio.resample import resample_bag
 from ..config import SAMPLES_PER_WAVE, validate
 
@@ -106,14 +123,6 @@ def read_config(path):
     return config
 
 
-def _sha256(path):
-    digest = hashlib.sha256()
-    with open(path, 'rb') as stream:
-        for block in iter(lambda: stream.read(1 << 20), b''):
-            digest.update(block)
-    return digest.hexdigest()
-
-
 def load_bag(path, config, samples_per_wave=None):
     """
     Read a bag onto the DMD grid and return a :class:`study.Series`.
@@ -169,7 +178,7 @@ def load_bag(path, config, samples_per_wave=None):
     mcaps = sorted(directory.glob('*.mcap'))
     source = {
         'bag': str(path.resolve()),
-        'storage': [{'file': f.name, 'bytes': f.stat().st_size, 'sha256': _sha256(f)}
+        'storage': [{'file': f.name, 'bytes': f.stat().st_size, 'sha256': file_sha256(f)}
                     for f in mcaps],
         'sidecar': describe(directory, read_run_metadata(directory)),
         'grid_samples_total': int(values.shape[0]),
@@ -181,6 +190,55 @@ def load_bag(path, config, samples_per_wave=None):
     return study.Series(label=directory.name, values=values[keep], names=tuple(grid.names),
                         dt=float(grid.dt), encounter_period=float(te),
                         time=np.asarray(grid.time, dtype=float)[keep], source=source)
+
+
+def load_input(path, config, samples_per_wave, args):
+    """
+    Load a bag, or a table converted into a temporary bag, with :func:`load_bag`.
+
+    Parameters
+    ----------
+    path : str or path-like
+        Bag directory or ``.mcap`` file, or a table (:func:`convert.is_table`).
+    config : dict
+        Output of :func:`read_config`.
+    samples_per_wave : int
+        Grid steps per encounter wave.
+    args : argparse.Namespace
+        ``time``, ``column`` and ``delimiter`` options (as for ``convert``).
+
+    Returns
+    -------
+    study.Series
+        For a table, labelled by the file's stem; ``source['bag']`` is the table and
+        ``source['converted']`` the conversion.
+
+    Raises
+    ------
+    ValueError
+        For a bad table or options (see :func:`convert.convert`), a converted input that
+        lacks a configured variable, and every error of :func:`load_bag`.
+
+    """
+    if not convert.is_table(path):
+        if args.time is not None or args.column:
+            if not any(convert.is_table(p) for p in args.bags):
+                raise ValueError('--time and --column apply to table inputs (.csv .tsv .txt '
+                                 '.dat .npz .mat) only')
+        convert.check_variables(path, config['variables'])
+        return load_bag(path, config, samples_per_wave)
+    if args.time is None or not args.column:
+        raise ValueError(f'{path} is a table: give --time COL and --column VAR=COL[:UNIT] '
+                         'for its columns')
+    with convert.temporary_bag(path, args.time, args.column, args.delimiter) as bag:
+        convert.check_variables(bag, config['variables'])
+        series = load_bag(bag, config, samples_per_wave)
+        sidecar = read_run_metadata(bag)
+    source = dict(series.source, bag=str(pathlib.Path(path).resolve()),
+                  converted={key: sidecar.get(key) for key in
+                             ('source', 'variables_given', 'variables_available',
+                              'neutral_fill', 'precision')})
+    return dataclasses.replace(series, source=source)
 
 
 def _versions():
@@ -211,8 +269,10 @@ def _parser():
         prog='evaluate',
         description='Full-factorial statistical assessment of ADMD forecasts on rosbag2 '
                     'MCAP bags (Serani et al., sections 4-5).')
-    parser.add_argument('bags', nargs='+', help='rosbag2 directories; several bags give one '
-                                                'combined table')
+    parser.add_argument('bags', nargs='+', help='rosbag2 directories, or tables (.csv .tsv '
+                                                '.txt .dat .npz .mat, see --time); several give '
+                                                'one combined table')
+    add_table_options(parser)
     parser.add_argument('--config', required=True,
                         help='ROS parameter file of the case (config/5415m.yaml, '
                              'config/kcs.yaml): variables, samples per wave, encounter '
@@ -234,6 +294,14 @@ def _parser():
     parser.add_argument('--scheduler', default=None,
                         help='Dask scheduler address tcp://host:port (needs the '
                              '"distributed" extra); overrides --workers')
+    parser.add_argument('--methods', nargs='+', default=list(study.ALL_METHODS),
+                        choices=list(study.ALL_METHODS), metavar='METHOD',
+                        help='methods to score (default: all: '
+                             + ' '.join(study.ALL_METHODS) + '); the windows do not depend '
+                             'on it')
+    parser.add_argument('--history-waves', type=int, default=study.DEFAULT_HISTORY_WAVES,
+                        help='waves of past for auto, VAR, AR and the window mean (default '
+                             '64; shortened to fit on a short record)')
     parser.add_argument('--hankel-shifts', type=int, default=study.DEFAULT_HANKEL_SHIFTS,
                         help='shifts q of the pure-delay DMD baseline (default 16)')
     parser.add_argument('--modal-waves', type=int, default=8,
@@ -264,13 +332,15 @@ def _run(args, argv):
     design = study.StudyDesign(niw=args.niw, now=args.now, nde=args.nde, nts=args.nts,
                                samples=args.samples, seed=args.seed, samples_per_wave=spw,
                                hankel_shifts=args.hankel_shifts,
-                               stabilize=bool(config.get('stabilize', True)))
+                               stabilize=bool(config.get('stabilize', True)),
+                               methods=args.methods, history_waves=args.history_waves,
+                               paper_setup=_paper_setup(config))
     if args.workers is not None and args.workers < 1:
         raise ValueError(f'--workers must be >= 1, got {args.workers}')
     labels = [pathlib.Path(bag).resolve() for bag in args.bags]
     if len(set(labels)) != len(labels):
         raise ValueError('a bag is given twice')
-    series = [load_bag(bag, config, spw) for bag in args.bags]
+    series = [load_input(bag, config, spw, args) for bag in args.bags]
     names = [s.label for s in series]
     if len(set(names)) != len(names):
         raise ValueError(f'bags must have distinct folder names, got {names}')
@@ -308,6 +378,12 @@ def _run(args, argv):
     print(f'wrote {out}/study.csv ({rows} rows), summary.json, provenance.json'
           + ('' if args.no_figures else ', figures/, report.md'))
     return 0
+
+
+def _paper_setup(config):
+    """Return the configured fixed setup (NIW, NDE, NTS), or None if the file lacks one."""
+    setup = tuple(config.get(key) for key in ('niw', 'nde', 'nts'))
+    return None if None in setup else tuple(int(value) for value in setup)
 
 
 def _configured_setup(summary, config):
@@ -348,7 +424,31 @@ def _headline_text(summary, result):
                                     f' (NIW {entry["niw"]}, NDE {entry["nde"]}, '
                                     f'NTS {entry["nts"]})'))
             lines.append('; '.join(parts))
+        lines += _skill_text(label, bag)
     return '\n'.join(lines)
+
+
+def _skill_text(label, bag):
+    """Lines of the auto forecaster against the best baseline, with its intervals."""
+    lines = []
+    for row in bag['skill_held_out'] or bag['skill_in_sample']:
+        methods = row['methods']
+        if 'auto' not in methods:
+            continue
+        auto = methods['auto']
+        text = f'{label} NOW={row["now"]}: auto {auto["nrmse"]["median"]:.3f}'
+        if 'best_baseline' in row:
+            base = row['best_baseline']
+            name = base['method'] + (f' NIW {base["niw"]}' if base['niw'] else '')
+            test = row['paired_tests'].get('auto~best_baseline') or {}
+            text += (f', best baseline {name} skill {auto["skill_vs_best_baseline_pct"]:+.1f} %'
+                     f' (p = {test.get("wilcoxon_p_two_sided", float("nan")):.2g})')
+        interval = row.get('auto_interval')
+        if interval:
+            text += (f'; 90 % interval coverage {interval["coverage"]:.3f}, width '
+                     f'{interval["width"]:.2f} sd')
+        lines.append(text)
+    return lines
 
 
 if __name__ == '__main__':

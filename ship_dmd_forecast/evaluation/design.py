@@ -28,6 +28,12 @@ DEFAULT_SAMPLES = 1001
 DEFAULT_HANKEL_SHIFTS = 16
 #: Metric names in the order of the stored arrays.
 METRICS = ('nrmse', 'r', 'aam', 'nammae')
+#: Waves of history before every origin for the methods that use a long past (auto, VAR,
+#: AR, window mean); the origins are drawn with this past for every method.
+DEFAULT_HISTORY_WAVES = 64
+#: Every method of the study: the ADMD grid, its baselines and the auto forecaster.
+ALL_METHODS = ('admd', 'hankel', 'persistence', 'periodic_persistence', 'channel_ar', 'var',
+               'window_mean', 'auto')
 
 
 @dataclass(frozen=True)
@@ -102,6 +108,16 @@ class StudyDesign:
         Shifts ``q`` of the pure-delay DMD baseline.
     stabilize : bool
         Stabilise positive growth rates (the paper's correction).
+    methods : tuple of str
+        Methods to score (subset of :data:`ALL_METHODS`, default all); the drawn origins
+        do not depend on it.
+    history_waves : int
+        Waves of past the long-history methods see (:data:`DEFAULT_HISTORY_WAVES`); a series
+        too short for it and ``samples`` windows gets the longest whole number of waves
+        that fits (:func:`ship_dmd_forecast.evaluation.methods.history_waves`).
+    paper_setup : tuple of int or None
+        The paper's (configured) fixed setup (NIW, NDE, NTS) that ``auto`` is tested
+        against, if it is a cell of the design.
 
     """
 
@@ -114,9 +130,24 @@ class StudyDesign:
     samples_per_wave: int = SAMPLES_PER_WAVE
     hankel_shifts: int = DEFAULT_HANKEL_SHIFTS
     stabilize: bool = True
+    methods: tuple = ALL_METHODS
+    history_waves: int = DEFAULT_HISTORY_WAVES
+    paper_setup: tuple = None
 
     def __post_init__(self):
         """Normalise the levels to sorted unique tuples and validate them."""
+        methods = (self.methods,) if isinstance(self.methods, str) else tuple(self.methods)
+        unknown = sorted(set(methods) - set(ALL_METHODS))
+        if unknown or not methods:
+            raise ValueError(f'methods must be a non-empty subset of {list(ALL_METHODS)}, '
+                             f'got {list(methods)}')
+        object.__setattr__(self, 'methods', tuple(m for m in ALL_METHODS if m in methods))
+        if isinstance(self.history_waves, bool) or int(self.history_waves) < 1:
+            raise ValueError(f'history_waves must be a positive integer, got '
+                             f'{self.history_waves!r}')
+        object.__setattr__(self, 'history_waves', int(self.history_waves))
+        if self.paper_setup is not None:
+            object.__setattr__(self, 'paper_setup', tuple(int(v) for v in self.paper_setup))
         for name in ('niw', 'now', 'nde', 'nts'):
             levels = getattr(self, name)
             try:
@@ -158,7 +189,9 @@ class StudyDesign:
         return {'niw': list(self.niw), 'now': list(self.now), 'nde': list(self.nde),
                 'nts': list(self.nts), 'samples': self.samples, 'seed': self.seed,
                 'samples_per_wave': self.samples_per_wave,
-                'hankel_shifts': self.hankel_shifts, 'stabilize': self.stabilize}
+                'hankel_shifts': self.hankel_shifts, 'stabilize': self.stabilize,
+                'methods': list(self.methods), 'history_waves': self.history_waves,
+                'paper_setup': None if self.paper_setup is None else list(self.paper_setup)}
 
 
 def draw_origins(length, past, future, samples, seed, label='series'):

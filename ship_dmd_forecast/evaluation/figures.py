@@ -22,13 +22,17 @@ Per series (bag) ``figures/<bag>/``:
 6. ``fig6a_modes.png`` (complex frequencies per mode rank with inter-quartile bands, and
    participation versus frequency) and ``fig6b_shapes.png`` (median magnitude of every
    mode-shape component with its IQR, modes sorted by frequency).
+7. ``fig7_skill_horizon.png`` (not in the paper): median NRMSE against NOW for every
+   method, with its inter-quartile band, held out (families chosen on the even-numbered
+   windows, all scored on the odd-numbered ones; :func:`.summary.skill`).
 """
 import math
 import pathlib
 
 import numpy as np
 
-from .results import DMD, window_scores
+from .comparison import headline_lines, METHOD_NAMES, skill_table
+from .results import AUTO, DMD, window_scores
 
 
 def _pyplot():
@@ -318,6 +322,37 @@ def figure_modes(plt, bag, paths):
     return list(paths)
 
 
+def _skill_rows(summary_bag):
+    return summary_bag.get('skill_held_out') or summary_bag.get('skill_in_sample') or []
+
+
+def figure_skill_horizon(plt, summary_bag, label, path):
+    """Figure 7: median NRMSE versus NOW per method with inter-quartile bands."""
+    rows = _skill_rows(summary_bag)
+    nows = [row['now'] for row in rows]
+    fig, ax = plt.subplots(figsize=(7.5, 4.6))
+    for name in METHOD_NAMES:
+        stats = [row['methods'].get(name, {}).get('nrmse') for row in rows]
+        if not stats or any(entry is None or entry['median'] is None for entry in stats):
+            continue
+        median = [entry['median'] for entry in stats]
+        heavy = name in (AUTO, 'best_admd', 'paper_setup')
+        line, = ax.plot(nows, median, marker='o', lw=2.2 if heavy else 1.2,
+                        label=METHOD_NAMES[name])
+        ax.fill_between(nows, [e['q1'] for e in stats], [e['q3'] for e in stats],
+                        color=line.get_color(), alpha=0.12 if heavy else 0.06)
+    ax.set_xticks(nows, [str(now) for now in nows])
+    ax.set_xlabel('NOW [encounter waves]')
+    ax.set_ylabel('NRMSE (median, IQR band)')
+    held = 'held out' if summary_bag.get('skill_held_out') else 'in sample'
+    ax.set_title(f'{label}: skill against horizon ({held})', fontsize=10)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, ncol=2)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def write_figures(result, summary, folder):
     """Write every figure of every series; return ``{label: [paths]}``."""
     plt = _pyplot()
@@ -329,21 +364,27 @@ def write_figures(result, summary, folder):
         target = folder / label
         target.mkdir(parents=True, exist_ok=True)
         paths = []
-        if _has_dmd(design):
+        grid = DMD in design.methods
+        if _has_dmd(design) and grid:
             figure_dmd_medians(plt, bag, design, target / 'fig1_dmd_medians.png')
             paths.append(target / 'fig1_dmd_medians.png')
-        paths += figure_boxplots(plt, bag, design, (target / 'fig2a_derivatives.png',
-                                                    target / 'fig2b_shifts.png'))
-        figure_factorial(plt, bag, design, target / 'fig3_factorial.png')
-        paths.append(target / 'fig3_factorial.png')
+        if grid:
+            paths += figure_boxplots(plt, bag, design, (target / 'fig2a_derivatives.png',
+                                                        target / 'fig2b_shifts.png'))
+            figure_factorial(plt, bag, design, target / 'fig3_factorial.png')
+            paths.append(target / 'fig3_factorial.png')
         setup = _best_admd(summary['bags'][label], _horizon(design))
-        if setup is not None and _has_dmd(design):
+        if setup is not None and _has_dmd(design) and grid:
             figure_example(plt, bag, design, setup, target / 'fig4_example.png')
             figure_xcorr(plt, bag, design, setup, target / 'fig5_xcorr.png')
             paths += [target / 'fig4_example.png', target / 'fig5_xcorr.png']
         if bag.modal is not None:
             paths += figure_modes(plt, bag, (target / 'fig6a_modes.png',
                                              target / 'fig6b_shapes.png'))
+        if _skill_rows(summary['bags'][label]):
+            figure_skill_horizon(plt, summary['bags'][label], label,
+                                 target / 'fig7_skill_horizon.png')
+            paths.append(target / 'fig7_skill_horizon.png')
         written[label] = paths
     return written
 
@@ -363,8 +404,11 @@ def write_report(result, summary, provenance, figures, folder):
              f'{len(result.bags)} bag(s); {result.design.samples} random windows per bag '
              f'(seed {result.design.seed}); NIW {list(result.design.niw)}, NOW '
              f'{list(result.design.now)}, NDE {list(result.design.nde)}, NTS '
-             f'{list(result.design.nts)}; runtime {result.runtime_s:.1f} s '
-             f'({result.scheduler}).', '',
+             f'{list(result.design.nts)}; methods {", ".join(result.design.methods)}; '
+             f'runtime {result.runtime_s:.1f} s ({result.scheduler}).', '',
+             'Every method is scored at the same origins. auto, VAR, channel AR and the '
+             'window mean see the last W waves before the origin (W per bag below, 64 unless '
+             'the record is too short); the ADMD setups their last NIW waves.', '',
              'Metrics on standardised variables (whole-series mean and deviation); a '
              'window\'s score is the mean over variables. "Held out": setups chosen on the '
              'even-numbered windows, scored on the odd-numbered ones. Improvement = relative '
@@ -375,19 +419,21 @@ def write_report(result, summary, provenance, figures, folder):
         lines += [f'## {label}', '',
                   f'Variables: {", ".join(entry["variables"])}; T_e = '
                   f'{entry["encounter_period_s"]:.3f} s, dt = {entry["dt_s"]:.4f} s, '
-                  f'{entry["grid_samples"]} grid samples.', '']
+                  f'{entry["grid_samples"]} grid samples; W = {entry["history_waves"]} '
+                  f'waves of history.', '']
+        lines += headline_lines(entry) + skill_table(entry)
         for title, rows in (('Held out', entry['headline_held_out']),
                             ("In sample (the paper's choice)", entry['headline_in_sample'])):
             if not rows:
                 continue
-            lines += [f'### {title}: median NRMSE', '',
+            lines += [f'### ADMD grid, {title.lower()}: median NRMSE', '',
                       '| NOW | persistence | DMD (setup) | Hankel DMD (setup) | best ADMD (setup) '
                       '| vs DMD | vs Hankel | vs persistence |',
                       '|---|---|---|---|---|---|---|---|']
             for row in rows:
                 improvement = row.get('improvement_pct', {})
                 cells = [str(row['now']),
-                         _fmt(row['persistence']['nrmse']['median'])]
+                         _fmt(row.get('persistence', {}).get('nrmse', {}).get('median'))]
                 for family in ('dmd', 'hankel', 'best_admd'):
                     if family in row:
                         cells.append(f'{_fmt(row[family]["nrmse"]["median"])} '

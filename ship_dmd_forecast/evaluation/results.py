@@ -4,8 +4,10 @@
 Results of the study: the scores of every cell, baseline and window of each series.
 
 Scores are stored by key ``(method, niw, nde, nts)``, the method one of :data:`DMD` (ADMD,
-standard DMD included), :data:`HANKEL` (the pure-delay DMD baseline) and
-:data:`PERSISTENCE`; :func:`window_scores` reads the per-window score of one cell.
+standard DMD included), :data:`HANKEL` (the pure-delay DMD baseline), or one of the
+methods without a setup, stored with NIW = NDE = NTS = 0: :data:`PERSISTENCE`,
+:data:`PERIODIC`, :data:`CHANNEL_AR`, :data:`VAR`, :data:`WINDOW_MEAN` and :data:`AUTO`
+(see :mod:`.methods`); :func:`window_scores` reads the per-window score of one cell.
 """
 from dataclasses import dataclass, field
 
@@ -19,6 +21,20 @@ DMD = 'admd'
 HANKEL = 'hankel'
 #: Method of the persistence baseline (stored with NIW = NDE = NTS = 0).
 PERSISTENCE = 'persistence'
+#: Periodic persistence: the last encounter period repeated.
+PERIODIC = 'periodic_persistence'
+#: One autoregression per channel (:class:`ship_dmd_forecast.baselines.ChannelAR`).
+CHANNEL_AR = 'channel_ar'
+#: Vector autoregression with its defaults (:class:`ship_dmd_forecast.baselines.VAR`).
+VAR = 'var'
+#: The mean of the history window, held (climatology).
+WINDOW_MEAN = 'window_mean'
+#: :class:`ship_dmd_forecast.auto.AutoForecaster`.
+AUTO = 'auto'
+#: Baselines (methods that are neither the ADMD grid nor ``auto``).
+BASELINES = (PERSISTENCE, HANKEL, PERIODIC, CHANNEL_AR, VAR, WINDOW_MEAN)
+#: Interval statistics of ``auto``, in the order of the stored arrays.
+INTERVAL_STATISTICS = ('coverage', 'width')
 
 
 @dataclass
@@ -42,6 +58,12 @@ class BagResult:
         NIW-wave past and NOW-wave future.
     modal : .modal.ModalResult or None
         Modal analysis, when requested.
+    intervals : dict
+        ``(method, 0, 0, 0) -> ndarray (len(now), 2, B, n)``: per horizon, window and
+        variable, the fraction of truth samples inside the method's 90 % interval and the
+        mean interval width ``hi - lo`` in units of ``scale`` (:data:`INTERVAL_STATISTICS`).
+    history_waves : int
+        Waves of past given to the long-history methods on this series.
 
     """
 
@@ -52,6 +74,8 @@ class BagResult:
     scores: dict = field(default_factory=dict)
     xcorr: dict = field(default_factory=dict)
     modal: object = None
+    intervals: dict = field(default_factory=dict)
+    history_waves: int = 0
 
 
 @dataclass

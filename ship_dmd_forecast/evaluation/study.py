@@ -14,11 +14,20 @@ Design of the study, as implemented here:
 
 * **Windows.** From each series ``--samples`` forecast origins ``t0`` are drawn without
   replacement with ``numpy.random.default_rng(seed)``, uniformly among the grid indices that
-  leave room for the longest past window (``32 max(NIW)`` samples plus the largest history
-  the augmentation needs) and the longest future (``32 max(NOW)`` samples). Every setup
-  uses the same origins, so setups are compared on identical windows (paired samples). A
-  window of setup (NIW, NDE, NTS) is the ``32 NIW + p`` grid samples before ``t0``
-  (``p = history_length(NDE, NTS)``); its truth is the ``32 NOW`` samples from ``t0`` on.
+  leave room for the longest past any method needs and the longest future (``32 max(NOW)``
+  samples). The longest past is that of the long-history methods (:mod:`.methods`): ``W =
+  64`` waves (``--history-waves``) plus the largest lag history of the baselines and
+  ``auto`` (32 samples by default), which also exceeds the longest ADMD window (``32
+  max(NIW)`` samples plus the largest augmentation history). A series too short for ``W``
+  waves and ``--samples`` origins gets the longest whole number of waves that fits
+  (:func:`.methods.history_waves`, recorded per series). Every method and setup uses the
+  same origins, so all are compared on identical windows (paired samples), and the origins
+  do not depend on ``--methods``. A window of setup (NIW, NDE, NTS) is the ``32 NIW + p``
+  grid samples before ``t0`` (``p = history_length(NDE, NTS)``); a window of a
+  long-history method is the ``32 W`` samples plus its lag history before ``t0``; the
+  truth is the ``32 NOW`` samples from ``t0`` on. *This past is longer than the one the
+  study used before the long-history methods were added (ADMD windows only), so for the
+  same seed the drawn origins, and every score, differ from earlier runs.*
 * **One fit serves all NOW.** For every (window, NIW, NDE, NTS) the model is fitted once
   and forecasts ``32 max(NOW)`` steps; each NOW scores the first ``32 NOW`` of them.
 * **Metrics** (:func:`ship_dmd_forecast.metrics.all_metrics`) are computed per window and
@@ -31,7 +40,12 @@ Design of the study, as implemented here:
 * **Baselines** on the same windows: persistence (last value held; stored with NIW = NDE =
   NTS = 0) and the pure-delay (Hankel) DMD, ``ADMD(nde=0, nts=q)`` with ``q = 16`` shifts
   by default (half an encounter wave, the longest delay of the paper's list, fixed before
-  looking at results rather than selected). Standard DMD is the cell NDE = NTS = 0.
+  looking at results rather than selected). Standard DMD is the cell NDE = NTS = 0. On the
+  ``W``-wave past: periodic persistence, per-channel AR, VAR (their documented defaults)
+  and the window mean (climatology); and the recommended ``auto`` forecaster with its 90 %
+  intervals (coverage and width per window, :data:`.results.INTERVAL_STATISTICS`). The
+  comparison of every method with the best baseline and persistence is
+  :mod:`.comparison`.
 * **Best setups** are reported two ways: in-sample, as the paper does (the setup with the
   lowest median NRMSE on all windows), and held out, where the setup is chosen on the
   even-numbered windows and scored on the odd-numbered ones, which removes the optimism
@@ -45,7 +59,8 @@ Design of the study, as implemented here:
   this changes no score beyond rounding. In the default design this leaves 61 (n = 7) or
   71 (n = 11) of the 100 fits per window, and removes the most expensive ones.
 
-The work is split into tasks of one (bag, NIW, NDE, NTS, chunk of windows) each. A task
+The work is split into tasks of one (bag, NIW, NDE, NTS, chunk of windows) or (bag,
+method, chunk of windows) each. A task
 depends only on its inputs, and chunks have a fixed size, so results do not depend on the
 number of workers or on the scheduler (in-process, process pool or Dask).
 """
@@ -54,11 +69,13 @@ import time
 
 import numpy as np
 
-from .design import draw_origins, max_cross_correlation, standardisation, window_indices
+from .design import draw_origins, max_cross_correlation, METRICS, standardisation
+from .design import window_indices
 from .executors import run_tasks, single_blas_thread
+from .methods import history_waves, lag_history
 from .modal import modal_analysis
-from .results import BagResult, DMD, HANKEL, PERSISTENCE, StudyResult
-from .tasks import persistence_scores, plan_tasks
+from .results import AUTO, BagResult, DMD, HANKEL, PERSISTENCE, StudyResult
+from .tasks import persistence_scores, plan_method_tasks, plan_tasks
 
 
 class Progress:
@@ -151,23 +168,29 @@ def _run_study(series, design, workers, scheduler, progress, modal, modal_waves,
     """Body of :func:`run_study`, with BLAS threads already limited."""
     start_time = time.monotonic()
     spw = design.samples_per_wave
-    past = spw * max(design.niw) + design.max_history
     future = spw * max(design.now)
     payloads, bags = {}, []
     for index, record in enumerate(series):
+        waves = history_waves(design, record.values.shape[0], record.label)
+        past = max(spw * waves + lag_history(spw, design.now),
+                   spw * max(design.niw) + design.max_history)
         origins = draw_origins(record.values.shape[0], past, future, design.samples,
                                design.seed, label=record.label)
         mean, scale = standardisation(record.values)
         payloads[index] = {'values': record.values, 'dt': float(record.dt),
-                           'origins': origins, 'mean': mean, 'scale': scale}
-        bags.append(BagResult(series=record, origins=origins, mean=mean, scale=scale))
-    tasks = plan_tasks(design, payloads, share_equivalent)
+                           'origins': origins, 'mean': mean, 'scale': scale,
+                           'history_waves': waves}
+        bags.append(BagResult(series=record, origins=origins, mean=mean, scale=scale,
+                              history_waves=waves))
+    tasks = plan_method_tasks(design, payloads) + plan_tasks(design, payloads, share_equivalent)
     bar = Progress(len(tasks) + (len(series) if modal else 0), enabled=progress)
     args = (spw, design.now, design.stabilize)
     results, label = run_tasks(tasks, payloads, args, workers, scheduler, bar.update)
     _assemble(bags, design, tasks, results)
     for index, bag in enumerate(bags):
-        bag.scores[(PERSISTENCE, 0, 0, 0)] = persistence_scores(payloads[index], *args[:2])
+        if PERSISTENCE in design.methods:
+            bag.scores[(PERSISTENCE, 0, 0, 0)] = persistence_scores(payloads[index],
+                                                                    *args[:2])
         for niw in design.niw:
             for now in design.now:
                 windows = payloads[index]['values'][window_indices(bag.origins, spw * niw)]
@@ -188,15 +211,23 @@ def _run_study(series, design, workers, scheduler, progress, modal, modal_waves,
 def _assemble(bags, design, tasks, results):
     """Stack task results into per-cell arrays (Hankel baseline aliased when in the design)."""
     for bag_index, bag in enumerate(bags):
-        chunks = {}
+        chunks, fitted = {}, {}
         for task in tasks:
             if task.bag == bag_index:
+                if task.method != DMD:
+                    fitted.setdefault(task.method, []).append(task)
                 for cell in task.cells:
                     chunks.setdefault((task.niw,) + cell, []).append(task)
+        for method, parts in fitted.items():
+            parts.sort(key=lambda t: t.start)
+            stacked = np.concatenate([results[t] for t in parts], axis=2)
+            bag.scores[(method, 0, 0, 0)] = stacked[:, :len(METRICS)]
+            if method == AUTO:
+                bag.intervals[(method, 0, 0, 0)] = stacked[:, len(METRICS):]
         for (niw, nde, nts), parts in chunks.items():
             parts.sort(key=lambda t: t.start)
             stacked = np.concatenate([results[t] for t in parts], axis=2)
-            if nde in design.nde and nts in design.nts:
+            if DMD in design.methods and nde in design.nde and nts in design.nts:
                 bag.scores[(DMD, niw, nde, nts)] = stacked
-            if nde == 0 and nts == design.hankel_shifts:
+            if HANKEL in design.methods and nde == 0 and nts == design.hankel_shifts:
                 bag.scores[(HANKEL, niw, 0, nts)] = stacked

@@ -5,8 +5,10 @@ Summary of a study (``summary.json``): medians, quartiles, best setups and basel
 
 Per series (:func:`summarize_bag`): every cell's quartiles, the best setup per NIW and NOW,
 the best ADMD against DMD, pure-delay DMD and persistence in-sample and held out
-(:func:`headline`), the agreement of the four metrics (:func:`metric_consistency`) and the
-modal analysis (:func:`modal_summary`); :func:`summarize` gathers the whole study.
+(:func:`headline`), every method against the best baseline and persistence with the
+``auto`` forecaster's interval coverage (:func:`skill`), the agreement of the four metrics
+(:func:`metric_consistency`) and the modal analysis (:func:`modal_summary`);
+:func:`summarize` gathers the whole study.
 """
 import math
 
@@ -14,7 +16,9 @@ import numpy as np
 from scipy import stats
 
 from .design import METRICS
-from .results import DMD, HANKEL, PERSISTENCE, window_scores
+from .methods import INTERVAL_LEVEL
+from .results import AUTO, BASELINES, DMD, HANKEL, INTERVAL_STATISTICS, PERSISTENCE
+from .results import window_scores
 
 
 def _quartiles(values):
@@ -37,6 +41,10 @@ def _admd_keys(design, include_dmd=True):
             for nts in design.nts if include_dmd or (nde, nts) != (0, 0)]
 
 
+def _present(bag, keys):
+    return [key for key in keys if key in bag.scores]
+
+
 def _best(bag, keys, now, design, windows):
     """Key with the lowest median NRMSE over ``windows`` (ties: first in design order)."""
     medians = [_median(window_scores(bag, key, now, design)[windows]) for key in keys]
@@ -46,6 +54,122 @@ def _best(bag, keys, now, design, windows):
 def _describe(key):
     method, niw, nde, nts = key
     return {'method': method, 'niw': niw, 'nde': nde, 'nts': nts}
+
+
+def _families(design):
+    """Candidate keys of the ADMD families and the setup-free baselines."""
+    return {
+        'best_admd': _admd_keys(design, include_dmd=False),
+        'dmd': [(DMD, niw, 0, 0) for niw in design.niw] if (0 in design.nde and
+                                                            0 in design.nts) else [],
+        'hankel': [(HANKEL, niw, 0, design.hankel_shifts) for niw in design.niw],
+        'persistence': [(PERSISTENCE, 0, 0, 0)],
+    }
+
+
+def _skill_pct(values, reference):
+    """``100 (1 - median(values) / median(reference))`` [%]."""
+    return float(100.0 * (1.0 - _median(values) / _median(reference)))
+
+
+def paired_test(a, b):
+    """
+    Paired Wilcoxon signed-rank test of per-window scores ``a`` against ``b``.
+
+    Returns
+    -------
+    dict or None
+        ``wilcoxon_p_less`` (one-sided: ``a`` lower), ``wilcoxon_p_two_sided`` and
+        ``fraction_windows_better`` (share of windows with ``a < b``), over windows where
+        both are finite; ``None`` when every difference is zero.
+
+    """
+    finite = np.isfinite(a) & np.isfinite(b)
+    diff = a[finite] - b[finite]
+    if np.count_nonzero(diff) == 0:
+        return None
+    less = stats.wilcoxon(a[finite], b[finite], alternative='less')
+    both = stats.wilcoxon(a[finite], b[finite])
+    return {'wilcoxon_p_less': float(less.pvalue), 'wilcoxon_p_two_sided': float(both.pvalue),
+            'fraction_windows_better': float(np.mean(diff < 0))}
+
+
+def skill(bag, design, windows_select=None, windows_score=None):
+    """
+    Every method's median NRMSE and its skill against the best baseline and persistence.
+
+    Families with a choice (best ADMD, standard DMD and Hankel DMD over their setups, and
+    the best baseline: the lowest median among the Hankel DMD setups and the setup-free
+    baselines, :data:`.results.BASELINES`) are chosen on ``windows_select``; everything is
+    scored on ``windows_score`` (both all windows by default). Skill is
+    ``100 (1 - median / median of the reference)`` [%]. ``auto`` is tested (paired
+    Wilcoxon) against the best baseline, the best ADMD and the paper's setup
+    (``design.paper_setup``, when it is a cell).
+
+    Returns
+    -------
+    list of dict
+        One entry per NOW: ``best_baseline``; ``methods`` (name -> setup, NRMSE quartiles,
+        ``skill_vs_best_baseline_pct``, ``skill_vs_persistence_pct``); ``paired_tests``;
+        ``auto_interval`` (coverage and width, means over all windows and variables).
+
+    """
+    count = len(bag.origins)
+    select = np.arange(count) if windows_select is None else windows_select
+    score = np.arange(count) if windows_score is None else windows_score
+    families = {name: _present(bag, keys) for name, keys in _families(design).items()}
+    fixed = [key for key in bag.scores if key[1:] == (0, 0, 0) and key[0] != PERSISTENCE]
+    families.update({key[0]: [key] for key in sorted(fixed)})
+    if design.paper_setup is not None:
+        families['paper_setup'] = _present(bag, [(DMD,) + tuple(design.paper_setup)])
+    baselines = families['hankel'] + _present(
+        bag, [(name, 0, 0, 0) for name in BASELINES if name != HANKEL])
+    rows = []
+    for now in design.now:
+        chosen = {}
+        for name, keys in families.items():
+            if keys:
+                chosen[name] = _best(bag, keys, now, design, select)[0]
+        if baselines:
+            chosen['best_baseline'] = _best(bag, baselines, now, design, select)[0]
+        values = {name: window_scores(bag, key, now, design)[score]
+                  for name, key in chosen.items()}
+        row = {'now': now, 'methods': {}, 'paired_tests': {}}
+        if 'best_baseline' in chosen:
+            row['best_baseline'] = _describe(chosen['best_baseline'])
+        for name, key in chosen.items():
+            if name == 'best_baseline':
+                continue
+            entry = dict(_describe(key), nrmse=_quartiles(values[name]))
+            for reference in ('best_baseline', 'persistence'):
+                entry[f'skill_vs_{reference}_pct'] = (
+                    _skill_pct(values[name], values[reference]) if reference in values
+                    else None)
+            row['methods'][name] = entry
+        if AUTO in values:
+            for other in ('best_baseline', 'best_admd', 'paper_setup'):
+                if other in values:
+                    row['paired_tests'][f'auto~{other}'] = paired_test(values[AUTO],
+                                                                       values[other])
+        row['auto_interval'] = interval_summary(bag, design, now)
+        rows.append(row)
+    return rows
+
+
+def interval_summary(bag, design, now):
+    """Mean coverage and width of ``auto``'s intervals at ``now`` over all windows, or None."""
+    stored = bag.intervals.get((AUTO, 0, 0, 0))
+    if stored is None:
+        return None
+    per = stored[design.now.index(now)]
+    out = {'level': INTERVAL_LEVEL, 'windows': int(per.shape[1])}
+    for j, name in enumerate(INTERVAL_STATISTICS):
+        window = per[j].mean(axis=-1)
+        finite = window[np.isfinite(window)]
+        out[name] = float(finite.mean()) if finite.size else None
+        out[f'{name}_quartiles'] = _quartiles(window)
+    out['nonfinite_width_windows'] = int(np.sum(~np.isfinite(per[1].mean(axis=-1))))
+    return out
 
 
 def headline(bag, design, windows_select=None, windows_score=None):
@@ -66,13 +190,7 @@ def headline(bag, design, windows_select=None, windows_score=None):
     count = len(bag.origins)
     select = np.arange(count) if windows_select is None else windows_select
     score = np.arange(count) if windows_score is None else windows_score
-    families = {
-        'best_admd': _admd_keys(design, include_dmd=False),
-        'dmd': [(DMD, niw, 0, 0) for niw in design.niw] if (0 in design.nde and
-                                                            0 in design.nts) else [],
-        'hankel': [(HANKEL, niw, 0, design.hankel_shifts) for niw in design.niw],
-        'persistence': [(PERSISTENCE, 0, 0, 0)],
-    }
+    families = {name: _present(bag, keys) for name, keys in _families(design).items()}
     rows = []
     for now in design.now:
         row = {'now': now}
@@ -90,15 +208,10 @@ def headline(bag, design, windows_select=None, windows_score=None):
             for family in ('dmd', 'hankel', 'persistence'):
                 if family not in chosen:
                     continue
-                base = _median(chosen[family])
-                improvement[family] = float(100.0 * (1.0 - _median(admd) / base))
-                finite = np.isfinite(admd) & np.isfinite(chosen[family])
-                diff = admd[finite] - chosen[family][finite]
-                if np.count_nonzero(diff) > 0:
-                    test = stats.wilcoxon(admd[finite], chosen[family][finite],
-                                          alternative='less')
-                    tests[family] = {'wilcoxon_p_less': float(test.pvalue),
-                                     'fraction_windows_better': float(np.mean(diff < 0))}
+                improvement[family] = _skill_pct(admd, chosen[family])
+                test = paired_test(admd, chosen[family])
+                if test is not None:
+                    tests[family] = test
             row['improvement_pct'] = improvement
             row['paired_tests'] = tests
         rows.append(row)
@@ -120,7 +233,7 @@ def metric_consistency(bag, design):
         'nrmse~nammae': rho, 'r~aam': rho}}``.
 
     """
-    keys = _admd_keys(design)
+    keys = _present(bag, _admd_keys(design))
     out = {}
     for now in design.now:
         medians = {metric: np.array([_median(window_scores(bag, key, now, design, metric))
@@ -173,9 +286,11 @@ def summarize_bag(bag, design):
     best = []
     for niw in design.niw:
         for now in design.now:
-            keys = [(DMD, niw, nde, nts) for nde in design.nde for nts in design.nts]
-            key, value = _best(bag, keys, now, design, np.arange(len(bag.origins)))
-            best.append(dict(_describe(key), now=now, median_nrmse=value))
+            keys = _present(bag, [(DMD, niw, nde, nts) for nde in design.nde
+                                  for nts in design.nts])
+            if keys:
+                key, value = _best(bag, keys, now, design, np.arange(len(bag.origins)))
+                best.append(dict(_describe(key), now=now, median_nrmse=value))
     count = len(bag.origins)
     select, score = np.arange(0, count, 2), np.arange(1, count, 2)
     return {
@@ -190,6 +305,9 @@ def summarize_bag(bag, design):
         'best_setup_per_niw_now': best,
         'headline_in_sample': headline(bag, design),
         'headline_held_out': headline(bag, design, select, score) if count >= 4 else None,
+        'history_waves': int(bag.history_waves),
+        'skill_held_out': skill(bag, design, select, score) if count >= 4 else None,
+        'skill_in_sample': skill(bag, design),
         'metric_consistency_spearman': metric_consistency(bag, design),
         'modal_analysis': modal_summary(bag.modal),
     }
@@ -208,6 +326,17 @@ def summarize(result):
             'best_admd': 'lowest median NRMSE over NIW, NDE, NTS with (NDE, NTS) != (0, 0)',
             'held_out': 'setups chosen on even-numbered windows, scored on odd-numbered ones',
             'improvement_pct': '100 (1 - median NRMSE of best ADMD / median of baseline)',
+            'skill': 'skill_vs_<reference>_pct = 100 (1 - median NRMSE / median of the '
+                     'reference); best_baseline = lowest median NRMSE among the Hankel DMD '
+                     'setups and the setup-free baselines (persistence, periodic persistence, '
+                     'channel AR, VAR, window mean), chosen on the selection windows',
+            'history_waves': 'waves of past before every origin for auto, VAR, channel AR '
+                             'and the window mean (plus their lag history); every method is '
+                             'scored at the same origins',
+            'auto_interval': f'auto {INTERVAL_LEVEL:.0%} interval: coverage = fraction of '
+                             'truth samples in [lo, hi]; width = mean (hi - lo) / whole-series '
+                             'deviation; means over windows and variables',
+            'paired_tests': 'Wilcoxon signed-rank on per-window NRMSE (scipy.stats.wilcoxon)',
         },
         'runtime_s': result.runtime_s,
         'workers': result.workers,

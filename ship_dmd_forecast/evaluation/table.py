@@ -4,7 +4,10 @@
 import numpy as np
 
 from .design import METRICS
-from .results import PERSISTENCE
+from .results import INTERVAL_STATISTICS, PERSISTENCE
+
+#: Interval columns (``auto`` only; empty for the other methods).
+INTERVAL_COLUMNS = tuple(f'interval_{name}' for name in INTERVAL_STATISTICS)
 
 
 def table_columns(result):
@@ -15,7 +18,7 @@ def table_columns(result):
     head = ['bag', 'window', 'origin_index', 'origin_time_s', 'method', 'niw', 'now', 'nde',
             'nts'] + list(METRICS)
     per = [f'{metric}:{name}' for metric in METRICS + ('max_xcorr',) for name in names]
-    return head + per, names
+    return head + per + list(INTERVAL_COLUMNS), names
 
 
 def write_table(result, path):
@@ -25,7 +28,10 @@ def write_table(result, path):
     Columns: ``bag, window, origin_index, origin_time_s, method, niw, now, nde, nts``, the
     four metrics averaged over variables, then ``<metric>:<variable>`` per variable and
     ``max_xcorr:<variable>`` (:func:`max_cross_correlation` of the NIW-wave past and the
-    NOW-wave future; empty for persistence). A variable absent from a series is empty.
+    NOW-wave future; empty for the methods without a setup), and ``interval_coverage``,
+    ``interval_width`` (``auto``: fraction of the window's truth samples inside the 90 %
+    interval and mean width in whole-series deviations, means over variables; empty
+    otherwise). A variable absent from a series is empty.
 
     Parameters
     ----------
@@ -57,6 +63,7 @@ def write_table(result, path):
                     fmt = [f'{label},%d,%d,%.6f,{method},{niw},{now},{nde},{nts}',
                            ','.join(['%.6g'] * len(METRICS))]
                     xcorr = bag.xcorr.get((niw, now)) if method != PERSISTENCE else None
+                    intervals = bag.intervals.get(key)
                     for j in range(len(METRICS) + 1):
                         present = []
                         for name in names:
@@ -68,6 +75,11 @@ def write_table(result, path):
                             present.append(source[:, index[name]])
                         if present:
                             blocks.append(np.column_stack(present))
+                    if intervals is None:
+                        fmt += [''] * len(INTERVAL_COLUMNS)
+                    else:
+                        fmt += ['%.6g'] * len(INTERVAL_COLUMNS)
+                        blocks.append(intervals[i].mean(axis=-1).T)
                     np.savetxt(stream, np.hstack(blocks), fmt=','.join(fmt))
                     rows += len(bag.origins)
     return rows

@@ -4,16 +4,20 @@
 Tasks of the study: one fit of a chunk of one series' windows, and its scores.
 
 :func:`plan_tasks` splits a design into :class:`Task` items and fits setups that are the
-same model (:func:`fit_key`) once; :func:`evaluate_chunk` is the pure function that every
-executor runs on a task, and :func:`persistence_scores` scores the persistence baseline.
-Scores are the metrics (:data:`.design.METRICS`) of the standardised forecast per horizon,
-window and variable.
+same model (:func:`fit_key`) once, and :func:`plan_method_tasks` plans one task per chunk
+for every method without a setup (:mod:`.methods`: baselines and ``auto``);
+:func:`evaluate_chunk` is the pure function
+that every executor runs on a task, and :func:`persistence_scores` scores the persistence
+baseline. Scores are the metrics (:data:`.design.METRICS`) of the standardised forecast per
+horizon, window and variable.
 """
 from typing import NamedTuple
 
 import numpy as np
 
 from .design import METRICS, window_indices
+from .methods import FITTED, forecast_method, interval_statistics, window_length
+from .results import AUTO, DMD, HANKEL, WINDOW_MEAN
 from ..admd import constant_channels, forecast_windows
 from ..augmentation import history_length
 from ..config import SAMPLES_PER_WAVE
@@ -28,7 +32,9 @@ class Task(NamedTuple):
     One unit of work: one fit of a chunk of one series' windows.
 
     ``(niw, nde, nts)`` is the setup passed to the core; ``cells`` lists every (NDE, NTS)
-    of that NIW whose scores this fit provides (see :func:`plan_tasks`).
+    of that NIW whose scores this fit provides (see :func:`plan_tasks`). A task of a method
+    without a setup (:data:`.methods.FITTED`) has ``method`` set, ``niw = nde = nts = 0``
+    and no cells.
     """
 
     bag: int
@@ -38,6 +44,7 @@ class Task(NamedTuple):
     start: int
     stop: int
     cells: tuple
+    method: str = DMD
 
 
 def fit_key(niw, nde, nts, n, samples_per_wave=SAMPLES_PER_WAVE):
@@ -98,17 +105,19 @@ def plan_tasks(design, payloads, share_equivalent=True):
     Returns
     -------
     list of Task
-        Chunks of :data:`CHUNK_WINDOWS` windows.
+        Chunks of :data:`CHUNK_WINDOWS` windows; ADMD cells only if ``'admd'`` is in
+        ``design.methods``, the Hankel cell only with ``'hankel'``.
 
     """
     spw = design.samples_per_wave
-    cells = [(nde, nts) for nde in design.nde for nts in design.nts]
-    if not (0 in design.nde and design.hankel_shifts in design.nts):
+    cells = [(nde, nts) for nde in design.nde for nts in design.nts] \
+        if DMD in design.methods else []
+    if HANKEL in design.methods and (0, design.hankel_shifts) not in cells:
         cells.append((0, design.hankel_shifts))
     tasks = []
     for bag, payload in payloads.items():
         n = payload['values'].shape[1]
-        for niw in design.niw:
+        for niw in design.niw if cells else ():
             groups = {}
             for nde, nts in cells:
                 key = fit_key(niw, nde, nts, n, spw) if share_equivalent else (nde, nts)
@@ -133,6 +142,25 @@ def plan_tasks(design, payloads, share_equivalent=True):
     return sorted(tasks, key=cost)
 
 
+def plan_method_tasks(design, payloads):
+    """
+    Tasks of the methods without a setup (:data:`.methods.FITTED` in ``design.methods``).
+
+    One task per bag, method and chunk of :data:`CHUNK_WINDOWS` windows, ``auto`` (by far
+    the most expensive) first.
+
+    Returns
+    -------
+    list of Task
+        With ``niw = nde = nts = 0``, no cells and ``method`` set.
+
+    """
+    methods = sorted((m for m in FITTED if m in design.methods), key=lambda m: m != AUTO)
+    return [Task(bag, 0, 0, 0, start, min(start + CHUNK_WINDOWS, design.samples), (), method)
+            for method in methods for bag in payloads
+            for start in range(0, design.samples, CHUNK_WINDOWS)]
+
+
 def evaluate_chunk(payload, task, spw, nows, stabilize):
     """
     Fit and score one task; the pure function every executor runs.
@@ -141,7 +169,8 @@ def evaluate_chunk(payload, task, spw, nows, stabilize):
     ----------
     payload : dict
         ``values`` (K, n), ``dt`` [s], ``origins`` (B,), ``mean`` and ``scale`` (n,) of
-        the metric standardisation.
+        the metric standardisation, and ``history_waves`` (the past of the methods without
+        a setup, :func:`.methods.history_waves`).
     task : Task
         Setup and window range.
     spw : int
@@ -154,18 +183,32 @@ def evaluate_chunk(payload, task, spw, nows, stabilize):
     Returns
     -------
     ndarray, shape (len(nows), 4, stop - start, n)
-        Metrics (order of :data:`METRICS`) per horizon, window and variable.
+        Metrics (order of :data:`METRICS`) per horizon, window and variable; for ``auto``
+        shape (len(nows), 6, stop - start, n), the last two rows its interval coverage and
+        width (:func:`.methods.interval_statistics`).
 
     """
     values = payload['values']
     origins = payload['origins'][task.start:task.stop]
     mean, scale = payload['mean'], payload['scale']
+    steps = spw * max(nows)
+    truth = values[origins[:, None] + np.arange(steps)[None, :]]
+    if task.method != DMD:
+        length = window_length(task.method, spw, nows, payload['history_waves'])
+        windows = values[window_indices(origins, length)]
+        forecast, interval = forecast_method(task.method, windows, payload['dt'], steps, spw,
+                                             nows)
+        scores = _score((forecast - mean) / scale, (truth - mean) / scale, spw, nows)
+        if task.method == WINDOW_MEAN:                   # constant forecast: R undefined
+            scores[:, METRICS.index('r')] = np.nan
+        if interval is None:
+            return scores
+        statistics = interval_statistics(*interval, truth, scale, spw, nows)
+        return np.concatenate([scores, statistics], axis=1)
     length = spw * task.niw + history_length(task.nde, task.nts)
     windows = values[window_indices(origins, length)]
-    steps = spw * max(nows)
     forecast = forecast_windows(windows, payload['dt'], steps, task.nde, task.nts,
                                 stabilize=stabilize)
-    truth = values[origins[:, None] + np.arange(steps)[None, :]]
     return _score((forecast - mean) / scale, (truth - mean) / scale, spw, nows)
 
 

@@ -39,6 +39,9 @@ Published at every refit (reliable QoS by default):
 - ``~/forecast/trajectory`` trajectory_msgs/JointTrajectory: ``header.stamp`` = stamp of the
   last observed grid sample, ``joint_names`` = variable names, one point per step with
   ``positions`` and ``time_from_start = (k + 1) dt``.
+- ``~/forecast/lower`` and ``~/forecast/upper``: the same layout and timing, the prediction
+  interval at ``interval_level`` (``method: auto``; not published while the backtests are
+  too few for the level).
 - ``~/modes`` std_msgs/Float64MultiArray ``modes x 3``: frequency [rad/s], growth rate
   [1/s], participation; dims ``mode`` and ``quantity``; sorted by frequency, conjugate
   pairs merged.
@@ -76,10 +79,9 @@ from nav_msgs.msg import Odometry
 import numpy as np
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 ParameterType, SetParametersResult)
-import rclpy
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import InvalidParameterValueException
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, qos_profile_system_default, QoSProfile,
                        ReliabilityPolicy)
@@ -87,6 +89,7 @@ from sensor_msgs.msg import JointState
 from ship_dmd_forecast.blas import limit_blas_threads
 from ship_dmd_forecast.config import PARAMETERS, SCHEMA, validate
 from ship_dmd_forecast.engine import ForecastEngine
+from ship_dmd_forecast.executable import ros_session, run_main, spin
 from ship_dmd_forecast.messages import fields_from_message, NS, stamp_ns
 from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
@@ -256,6 +259,10 @@ class ForecasterNode(LifecycleNode):
                                                             out_qos)
         self.pub_trajectory = self.create_lifecycle_publisher(
             JointTrajectory, '~/forecast/trajectory', out_qos)
+        self.pub_lower = self.create_lifecycle_publisher(JointTrajectory, '~/forecast/lower',
+                                                         out_qos)
+        self.pub_upper = self.create_lifecycle_publisher(JointTrajectory, '~/forecast/upper',
+                                                         out_qos)
         self.pub_modes = self.create_lifecycle_publisher(Float64MultiArray, '~/modes', out_qos)
         self.pub_period = self.create_lifecycle_publisher(Float64, '~/encounter_period',
                                                           out_qos)
@@ -304,8 +311,8 @@ class ForecasterNode(LifecycleNode):
         if self._timer is not None:
             self.destroy_timer(self._timer)
             self._timer = None
-        for name in ('pub_forecast', 'pub_trajectory', 'pub_modes', 'pub_period',
-                     'pub_diagnostics'):
+        for name in ('pub_forecast', 'pub_trajectory', 'pub_lower', 'pub_upper', 'pub_modes',
+                     'pub_period', 'pub_diagnostics'):
             publisher = getattr(self, name, None)
             if publisher is not None and hasattr(publisher, 'handle'):
                 self.destroy_lifecycle_publisher(publisher)
@@ -420,36 +427,44 @@ class ForecasterNode(LifecycleNode):
             self._points_key = (steps, dt)
         return self._points
 
-    def publish_forecast(self, result):
-        """
-        Publish one refit's result on ``~/forecast`` and ``~/forecast/trajectory``.
-
-        The forecast goes out as a row-major ``array.array('d')`` (no per-element
-        conversion); trajectory points are built once per (steps, dt) and reused.
-        """
-        values = result.values
+    def _trajectory(self, values, stamp_ns, dt):
+        """Return a JointTrajectory of ``values`` (steps, n), reusing the cached points."""
         steps, n = values.shape
         trajectory = JointTrajectory()
-        trajectory.header.stamp = Time(sec=result.stamp_ns // NS,
-                                       nanosec=result.stamp_ns % NS)
+        trajectory.header.stamp = Time(sec=stamp_ns // NS, nanosec=stamp_ns % NS)
         trajectory.joint_names = list(self.engine.names)
-        points = self._trajectory_points(steps, result.dt)
-        flat = values.tobytes()
+        points = self._trajectory_points(steps, dt)
+        flat = np.ascontiguousarray(values, dtype=float).tobytes()
         width = 8 * n
         for k, point in enumerate(points):
             row = array.array('d')
             row.frombytes(flat[k * width:(k + 1) * width])
             point.positions = row
         trajectory.points = points
-        self.pub_trajectory.publish(trajectory)
+        return trajectory
 
+    def publish_forecast(self, result):
+        """
+        Publish one refit's result on ``~/forecast``, ``~/forecast/trajectory`` and the band.
+
+        The forecast goes out as a row-major ``array.array('d')`` (no per-element
+        conversion); trajectory points are built once per (steps, dt) and reused (each
+        message is serialized when published). ``~/forecast/lower`` and ``~/forecast/upper``
+        carry the prediction interval when the method gives one.
+        """
+        values = result.values
+        steps, n = values.shape
+        self.pub_trajectory.publish(self._trajectory(values, result.stamp_ns, result.dt))
         forecast = Float64MultiArray()
         forecast.layout.dim = [MultiArrayDimension(label='step', size=steps, stride=steps * n),
                                MultiArrayDimension(label='variable', size=n, stride=n)]
         data = array.array('d')
-        data.frombytes(flat)
+        data.frombytes(values.tobytes())
         forecast.data = data
         self.pub_forecast.publish(forecast)
+        if result.lower is not None:
+            self.pub_lower.publish(self._trajectory(result.lower, result.stamp_ns, result.dt))
+            self.pub_upper.publish(self._trajectory(result.upper, result.stamp_ns, result.dt))
 
     def publish_modes(self, table):
         """Publish a ``(k, 3)`` modal table on ``~/modes``."""
@@ -491,32 +506,24 @@ def _make_executor(kind):
     return SingleThreadedExecutor()
 
 
-def main(args=None):
-    """Run the forecaster until SIGINT or SIGTERM; return the exit code (0 when stopped)."""
-    rclpy.init(args=args)
-    node = None
-    code = 0
-    try:
+def _run(argv):
+    with ros_session(argv):
         node = ForecasterNode()
-        how = limit_blas_threads(node.get_parameter('blas_threads').value)
-        node.get_logger().info(f"BLAS threads: {node.get_parameter('blas_threads').value}"
-                               f' ({how})')
-        executor = _make_executor(node.get_parameter('executor').value)
-        executor.add_node(node)
-        # spin_once in a loop: EventsExecutor.spin() of rclpy 7.1.6 does not return when
-        # the context is shut down (SIGINT/SIGTERM); spin_once raises or returns then.
-        while rclpy.ok() and not node.finalized:
-            executor.spin_once(timeout_sec=0.2)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except ValueError as error:
-        print(f'forecaster: {error}', file=sys.stderr)
-        code = 2
-    finally:
-        if node is not None:
+        try:
+            how = limit_blas_threads(node.get_parameter('blas_threads').value)
+            node.get_logger().info(f"BLAS threads: {node.get_parameter('blas_threads').value}"
+                                   f' ({how})')
+            executor = _make_executor(node.get_parameter('executor').value)
+            executor.add_node(node)
+            spin(executor, until=lambda: node.finalized, timeout_s=0.2)
+        finally:
             node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+    return 0
+
+
+def main(args=None):
+    """Run the forecaster until SIGINT, SIGTERM or the shutdown transition; return 0, or 2."""
+    return run_main(NODE_NAME, _run, args, handle_sigterm=False)
 
 
 if __name__ == '__main__':

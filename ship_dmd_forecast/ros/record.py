@@ -4,9 +4,16 @@
 Record the forecaster's outputs to an MCAP bag: ``record <out> [options]``.
 
 Subscribes to the forecast, trajectory, modes, encounter-period and diagnostics topics and
-writes the serialized messages unchanged with rosbags (rosbag2 version 9, MCAP storage,
-CDR), stamped with the node clock at receipt (bag time with ``use_sim_time`` and a replayed
-``/clock``). The bag opens in Foxglove or with ``ros2 bag`` on a Jazzy machine.
+writes the serialized messages unchanged (rosbag2 version 9, MCAP storage, CDR, zstd
+chunks), stamped with the node clock at receipt (bag time with ``use_sim_time`` and a
+replayed ``/clock``). The bag opens in Foxglove or with ``ros2 bag`` on a Jazzy machine.
+
+Crash safety: every ``--flush-period`` seconds (default 1) the open chunk is closed, written
+with its message indexes and flushed, and ``metadata.yaml`` is rewritten with the counts so
+far (:class:`ship_dmd_forecast.bagio.recovery.StreamingBagWriter`). SIGINT/SIGTERM finish
+the bag (summary and footer); after ``kill -9`` at most the last flush period is lost, the
+readers of this package and ``replay`` read the bag as it is, and ``reindex OUT`` adds the
+summary so that any MCAP or rosbag2 reader opens it.
 
 With ``--summary-period S`` it prints one line every S seconds of wall time: forecasts
 received, live skill (NRMSE for NOW = 1, 2, ... waves), fit and refit-to-publish latency,
@@ -20,7 +27,7 @@ Usage::
     record results/outputs --summary-period 5
     record --plot results/forecast.png --source bags/5415m_short results/outputs
 
-Exit code 0 on SIGINT/SIGTERM or after ``--duration``, 2 on a bad argument.
+Exit code 0 on SIGINT/SIGTERM or after ``--duration``, 2 on a bad argument or bag.
 """
 import argparse
 from pathlib import Path
@@ -35,16 +42,19 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from rclpy.utilities import remove_ros_args
-from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import get_typestore, Stores
+from ship_dmd_forecast.bagio.recovery import StreamingBagWriter
+from ship_dmd_forecast.executable import run_main, spin
+from ship_dmd_forecast.messages import NS
 from ship_dmd_forecast.ros.replay import message_class
 
-_NS = 1_000_000_000
 
 #: Topics recorded by default, relative to the forecaster node, and their types.
 OUTPUTS = {
     'forecast': 'std_msgs/msg/Float64MultiArray',
     'forecast/trajectory': 'trajectory_msgs/msg/JointTrajectory',
+    'forecast/lower': 'trajectory_msgs/msg/JointTrajectory',
+    'forecast/upper': 'trajectory_msgs/msg/JointTrajectory',
     'modes': 'std_msgs/msg/Float64MultiArray',
     'encounter_period': 'std_msgs/msg/Float64',
 }
@@ -63,6 +73,9 @@ def parse_args(argv):
     parser.add_argument('--summary-period', type=float, default=0.0, metavar='S',
                         help='print a live summary every S seconds of wall time')
     parser.add_argument('--overwrite', action='store_true', help='replace an existing bag')
+    parser.add_argument('--flush-period', type=float, default=1.0, metavar='S',
+                        help='close and flush a chunk and rewrite metadata.yaml every S '
+                             'seconds of wall time (default 1; at most S is lost on a crash)')
     parser.add_argument('--plot', metavar='PNG',
                         help='no recording: plot one forecast of the bag OUT into PNG')
     parser.add_argument('--source', metavar='BAG', help='with --plot: the replayed input bag')
@@ -71,6 +84,8 @@ def parse_args(argv):
     args = parser.parse_args(argv)
     if args.plot and not args.source:
         parser.error('--plot needs --source')
+    if not args.flush_period > 0:
+        parser.error('--flush-period must be > 0')
     return args
 
 
@@ -102,15 +117,16 @@ class Recorder:
         Bag directory to create.
     forecaster : str
         Fully qualified name of the forecaster node.
+    flush_period_s : float
+        Chunk and metadata flush period [s] (wall time).
 
     """
 
-    def __init__(self, node, path, forecaster):
+    def __init__(self, node, path, forecaster, flush_period_s=1.0):
         """Open the bag writer and subscribe."""
         self.node = node
         typestore = get_typestore(Stores.ROS2_JAZZY)
-        self.writer = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)
-        self.writer.open()
+        self.writer = StreamingBagWriter(path, flush_period_s=flush_period_s)
         qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
                          reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.VOLATILE)
@@ -122,16 +138,17 @@ class Recorder:
         self.status = None
         self._subscriptions = []
         for topic, msgtype in topics.items():
-            connection = self.writer.add_connection(topic, msgtype, typestore=typestore)
+            channel = self.writer.add_topic(topic, msgtype, typestore=typestore)
             self._subscriptions.append(node.create_subscription(
                 message_class(msgtype), topic,
-                lambda raw, c=connection: self._on_message(c, raw), qos, raw=True))
+                lambda raw, c=channel, t=topic: self._on_message(c, t, raw), qos, raw=True))
+        self.writer.flush()
 
-    def _on_message(self, connection, raw):
+    def _on_message(self, channel, topic, raw):
         stamp = self.node.get_clock().now().nanoseconds
-        self.writer.write(connection, stamp, raw)
-        self.counts[connection.topic] += 1
-        if connection.topic == DIAGNOSTICS[0]:
+        self.writer.write(channel, stamp, raw)
+        self.counts[topic] += 1
+        if topic == DIAGNOSTICS[0]:
             msg = deserialize_message(raw, DiagnosticArray)
             for status in msg.status:
                 if status.name.endswith(': ADMD forecast'):
@@ -141,6 +158,10 @@ class Recorder:
     def forecasts(self):
         """Trajectories received so far."""
         return self.counts[self.trajectory_topic]
+
+    def flush(self):
+        """Flush the bag when the flush period has passed (call often)."""
+        self.writer.maybe_flush()
 
     def close(self):
         """Finish the bag (writes the MCAP summary and metadata.yaml)."""
@@ -152,8 +173,7 @@ def record(args, argv):
     path = Path(args.out)
     if path.exists():
         if not args.overwrite:
-            print(f'record: {path} exists (use --overwrite)', file=sys.stderr)
-            return 2
+            raise ValueError(f'{path} exists (use --overwrite)')
         shutil.rmtree(path)
     rclpy.init(args=argv)
     node = rclpy.create_node('record')
@@ -161,18 +181,21 @@ def record(args, argv):
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     start = time.monotonic()
-    next_summary = start + args.summary_period
+    next_summary = [start + args.summary_period]
+
+    def tick():
+        recorder.flush()
+        now = time.monotonic()
+        if args.summary_period > 0 and now >= next_summary[0]:
+            print(summary_line(now - start, recorder.forecasts, recorder.status), flush=True)
+            next_summary[0] += args.summary_period
+
+    def done():
+        return args.duration is not None and time.monotonic() - start >= args.duration
+
     try:
-        recorder = Recorder(node, path, args.node)
-        while rclpy.ok():
-            executor.spin_once(timeout_sec=0.1)
-            now = time.monotonic()
-            if args.summary_period > 0 and now >= next_summary:
-                print(summary_line(now - start, recorder.forecasts, recorder.status),
-                      flush=True)
-                next_summary += args.summary_period
-            if args.duration is not None and now - start >= args.duration:
-                break
+        recorder = Recorder(node, path, args.node, args.flush_period)
+        spin(executor, until=done, on_tick=tick)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
@@ -185,42 +208,72 @@ def record(args, argv):
     return 0
 
 
-def read_forecasts(path):
+def read_messages(path, msgtype=None, topic_suffix=None):
+    """
+    Yield the raw CDR messages of a bag of one type or topic suffix, in log-time order.
+
+    A finished bag is read with rosbags; a bag left by a killed ``record`` (no MCAP summary)
+    or without ``metadata.yaml`` is read from every complete chunk.
+    """
+    from ship_dmd_forecast.bagio.reader import _bag_dir, _damaged, recover_messages
+    directory = _bag_dir(path)
+    damaged = _damaged(directory)
+    if damaged is not None:
+        recovered, messages = recover_messages(directory, damaged, 'record')
+        types = recovered.topics()
+        for name, items in messages.items():
+            if (msgtype is None or types.get(name) == msgtype) and (
+                    topic_suffix is None or name.endswith(topic_suffix)):
+                for _, raw in items:
+                    yield raw
+        return
+    from rosbags.rosbag2 import Reader
+    with Reader(directory) as reader:
+        connections = [c for c in reader.connections
+                       if (msgtype is None or c.msgtype == msgtype)
+                       and (topic_suffix is None or c.topic.endswith(topic_suffix))]
+        for _, _, raw in reader.messages(connections=connections):
+            yield bytes(raw)
+
+
+def read_forecasts(path, topic_suffix='/forecast/trajectory'):
     """
     Read the recorded trajectories of a bag written by :class:`Recorder`.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The recorded bag.
+    topic_suffix : str
+        Which trajectories: the forecast (default), ``'/forecast/lower'`` or
+        ``'/forecast/upper'`` (its prediction interval).
 
     Returns
     -------
     list of (stamp_ns, names, offsets_s, values)
         One entry per forecast: stamp of its last observed sample [ns], variable names,
-        ``time_from_start`` of every step [s] and the ``(steps, n)`` forecast.
+        ``time_from_start`` of every step [s] and the ``(steps, n)`` values.
 
     """
-    from rosbags.rosbag2 import Reader
     from trajectory_msgs.msg import JointTrajectory
     out = []
-    with Reader(path) as reader:
-        connections = [c for c in reader.connections
-                       if c.msgtype == 'trajectory_msgs/msg/JointTrajectory']
-        for _, _, raw in reader.messages(connections=connections):
-            msg = deserialize_message(bytes(raw), JointTrajectory)
-            stamp = msg.header.stamp.sec * _NS + msg.header.stamp.nanosec
-            offsets = np.array([p.time_from_start.sec + p.time_from_start.nanosec / _NS
-                                for p in msg.points])
-            values = np.array([p.positions for p in msg.points])
-            out.append((stamp, list(msg.joint_names), offsets, values))
+    for raw in read_messages(path, msgtype='trajectory_msgs/msg/JointTrajectory',
+                             topic_suffix=topic_suffix):
+        msg = deserialize_message(raw, JointTrajectory)
+        stamp = msg.header.stamp.sec * NS + msg.header.stamp.nanosec
+        offsets = np.array([p.time_from_start.sec + p.time_from_start.nanosec / NS
+                            for p in msg.points])
+        values = np.array([p.positions for p in msg.points])
+        out.append((stamp, list(msg.joint_names), offsets, values))
     return out
 
 
 def read_encounter_period(path):
     """Return the last recorded ``encounter_period`` [s] of a bag, or None."""
-    from rosbags.rosbag2 import Reader
     from std_msgs.msg import Float64
     value = None
-    with Reader(path) as reader:
-        connections = [c for c in reader.connections if c.topic.endswith('/encounter_period')]
-        for _, _, raw in reader.messages(connections=connections):
-            value = deserialize_message(bytes(raw), Float64).data
+    for raw in read_messages(path, topic_suffix='/encounter_period'):
+        value = deserialize_message(raw, Float64).data
     return value
 
 
@@ -235,12 +288,14 @@ def plot(args):
         print(f'record: no forecast in {args.out}', file=sys.stderr)
         return 2
     stamp, names, offsets, values = forecasts[len(forecasts) // 2]
+    lowers, uppers = ({stamp_ns: band for stamp_ns, _, _, band in read_forecasts(args.out, suffix)}
+                      for suffix in ('/forecast/lower', '/forecast/upper'))
     dt = offsets[0]
     period = read_encounter_period(args.out) or 32 * dt
     spw = int(round(period / dt))
     series = resample_bag(args.source, names, samples_per_wave=spw,
                           encounter_period_s=period, max_gap_s=4 * dt)
-    t = series.time - stamp / _NS
+    t = series.time - stamp / NS
     past = (t > -4 * period) & (t <= 0)
     future = (t > 0) & (t <= offsets[-1] + 1e-9)
     show = args.variables or names
@@ -250,13 +305,16 @@ def plot(args):
         j = names.index(name)
         ax.plot(t[past] / period, series.values[past, j], 'k-', lw=1, label='observed')
         ax.plot(t[future] / period, series.values[future, j], 'k--', lw=1, label='realised')
+        if stamp in lowers and stamp in uppers:
+            ax.fill_between(offsets / period, lowers[stamp][:, j], uppers[stamp][:, j],
+                            color='tab:orange', alpha=0.25, lw=0, label='prediction band')
         ax.plot(offsets / period, values[:, j], '-', color='tab:orange', lw=1.5,
-                label='ADMD forecast')
+                label='forecast')
         ax.set_ylabel(name, fontsize=8)
         ax.axvline(0.0, color='0.6', lw=0.8)
     axes[0].legend(loc='upper left', fontsize=7, ncol=3)
     axes[-1].set_xlabel('time from the last observed sample [encounter periods]')
-    fig.suptitle(f'forecast issued at t = {stamp / _NS:.1f} s (T_e = {period:.2f} s)',
+    fig.suptitle(f'forecast issued at t = {stamp / NS:.1f} s (T_e = {period:.2f} s)',
                  fontsize=9)
     fig.tight_layout()
     Path(args.plot).parent.mkdir(parents=True, exist_ok=True)
@@ -265,16 +323,16 @@ def plot(args):
     return 0
 
 
-def main(args=None):
-    """Record or plot; return the exit code."""
-    argv = sys.argv if args is None else args
-    try:
-        options = parse_args(remove_ros_args(argv)[1:])
-    except SystemExit as error:
-        return int(error.code or 0)
+def _run(argv):
+    options = parse_args(remove_ros_args(argv)[1:])
     if options.plot:
         return plot(options)
     return record(options, argv)
+
+
+def main(args=None):
+    """Record or plot; return the exit code."""
+    return run_main('record', _run, args, handle_sigterm=False)
 
 
 if __name__ == '__main__':

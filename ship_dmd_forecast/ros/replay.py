@@ -15,7 +15,13 @@ Usage::
     replay bags/5415m_short --rate 20 --clock
     replay bags/kcs_short --loop --topics /ship/odometry /ship/propeller
 
-Exit code 0 at the end of the bag or on SIGINT/SIGTERM, 2 on a bad bag or argument.
+A bag whose MCAP file is cut or unfinished (no footer), or that has no ``metadata.yaml``, is
+replayed from every complete chunk (a line on stderr says how much was recovered). Topics
+whose message type is not installed are skipped with a warning; a contract input topic
+(``/ship/odometry``, ``/ship/rudder``, ``/ship/propeller``) of the wrong type is an error.
+
+Exit code 0 at the end of the bag or on SIGINT/SIGTERM, 2 on a bad or unreadable bag or
+argument.
 """
 import argparse
 import importlib
@@ -28,8 +34,8 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.utilities import remove_ros_args
 from rosbags.rosbag2 import Reader, ReaderError
 from rosgraph_msgs.msg import Clock
-
-_NS = 1_000_000_000
+from ship_dmd_forecast.executable import run_main, UnreadableInput
+from ship_dmd_forecast.messages import NS
 
 
 def message_class(msgtype):
@@ -84,6 +90,72 @@ def parse_args(argv):
     return args
 
 
+class BagSource:
+    """
+    Messages of one bag: rosbags for a finished bag, the MCAP scan for a damaged one.
+
+    Parameters
+    ----------
+    bag : str
+        Bag directory (or its ``.mcap`` file).
+
+    Attributes
+    ----------
+    topics : dict of str to str
+        Message type per topic.
+    start_time : int
+        First log time [ns].
+    recovered : RecoveredMcap or None
+        The scan, when the bag was recovered.
+
+    """
+
+    def __init__(self, bag):
+        """Open the bag, recovering it when the MCAP is damaged."""
+        from ship_dmd_forecast.bagio.reader import _bag_dir, _damaged, recover_messages
+        from ship_dmd_forecast.messages import TOPICS
+        directory = _bag_dir(bag)
+        damaged = _damaged(directory)
+        self.reader = None
+        self.recovered = None
+        if damaged is None:
+            try:
+                self.reader = Reader(directory)
+                self.reader.open()
+            except (ReaderError, OSError) as error:
+                raise UnreadableInput(f'cannot open bag {bag}: {error}') from None
+            self.topics = {c.topic: c.msgtype for c in self.reader.connections}
+            self.start_time = self.reader.start_time
+        else:
+            self.recovered, messages = recover_messages(directory, damaged, 'replay')
+            self.topics = self.recovered.topics()
+            self._messages = sorted(((t, topic, raw) for topic, items in messages.items()
+                                     for t, raw in items), key=lambda item: item[0])
+            self.start_time = self._messages[0][0]
+        for topic, msgtype in self.topics.items():
+            for name, expected, *_ in TOPICS.values():
+                if topic == name and msgtype != expected:
+                    raise UnreadableInput(f'bag {bag}: topic {topic} has type {msgtype}, '
+                                          f'expected {expected}')
+
+    def messages(self, topics, start, stop):
+        """Yield (topic, log time [ns], raw CDR) of ``topics`` in ``[start, stop)``."""
+        if self.reader is not None:
+            connections = [c for c in self.reader.connections if c.topic in topics]
+            for connection, stamp, raw in self.reader.messages(connections=connections,
+                                                               start=start, stop=stop):
+                yield connection.topic, stamp, raw
+            return
+        for stamp, topic, raw in self._messages:
+            if topic in topics and stamp >= start and (stop is None or stamp < stop):
+                yield topic, stamp, raw
+
+    def close(self):
+        """Close the bag."""
+        if self.reader is not None:
+            self.reader.close()
+
+
 class Replayer:
     """
     Publishes one bag's messages on a node, paced by the wall clock.
@@ -101,36 +173,34 @@ class Replayer:
         """Open the bag and create one publisher per replayed topic."""
         self.node = node
         self.args = args
-        try:
-            self.reader = Reader(args.bag)
-            self.reader.open()
-        except (ReaderError, OSError) as error:
-            raise ValueError(f'cannot open bag {args.bag}: {error}') from None
+        self.source = BagSource(args.bag)
         reliability = (ReliabilityPolicy.RELIABLE if args.qos == 'reliable'
                        else ReliabilityPolicy.BEST_EFFORT)
         qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=args.depth,
                          reliability=reliability, durability=DurabilityPolicy.VOLATILE)
-        self.connections = []
         self.publishers = {}
-        for connection in self.reader.connections:
-            if args.topics and connection.topic not in args.topics:
+        for topic, msgtype in self.source.topics.items():
+            if args.topics and topic not in args.topics:
                 continue
-            if connection.topic not in self.publishers:
-                cls = message_class(connection.msgtype)
-                self.publishers[connection.topic] = node.create_publisher(
-                    cls, connection.topic, qos)
-            self.connections.append(connection)
+            try:
+                cls = message_class(msgtype)
+            except ValueError as error:
+                if args.topics:
+                    raise
+                print(f'replay: skipping {topic}: {error}', file=sys.stderr, flush=True)
+                continue
+            self.publishers[topic] = node.create_publisher(cls, topic, qos)
         missing = sorted(set(args.topics or ()) - set(self.publishers))
         if missing:
             raise ValueError(f'bag {args.bag} has no topic(s) {missing}')
-        if not self.connections:
+        if not self.publishers:
             raise ValueError(f'bag {args.bag} has nothing to replay')
         self.clock = node.create_publisher(Clock, '/clock', 10) if args.clock else None
         self.published = 0
 
     def close(self):
         """Close the bag."""
-        self.reader.close()
+        self.source.close()
 
     def wait_for_subscribers(self, timeout_s):
         """Wait until every publisher has a subscriber, or ``timeout_s`` [s] passed."""
@@ -144,20 +214,19 @@ class Replayer:
     def play_once(self):
         """Publish the bag (or its --start/--duration part) once; False if interrupted."""
         args = self.args
-        begin = self.reader.start_time + int(args.start * _NS)
-        end = None if args.duration is None else begin + int(args.duration * _NS)
+        begin = self.source.start_time + int(args.start * NS)
+        end = None if args.duration is None else begin + int(args.duration * NS)
         wall_start = None
         bag_start = None
         last_clock = None
-        clock_period = int(args.clock_period * _NS)
-        for connection, stamp, raw in self.reader.messages(connections=self.connections,
-                                                           start=begin, stop=end):
+        clock_period = int(args.clock_period * NS)
+        for topic, stamp, raw in self.source.messages(set(self.publishers), begin, end):
             if not rclpy.ok():
                 return False
             if wall_start is None:
                 wall_start = time.monotonic()
                 bag_start = stamp
-            target = wall_start + (stamp - bag_start) / _NS / args.rate
+            target = wall_start + (stamp - bag_start) / NS / args.rate
             while True:
                 delay = target - time.monotonic()
                 if delay <= 0:
@@ -168,25 +237,30 @@ class Replayer:
             if self.clock is not None and (last_clock is None or stamp - last_clock >=
                                            clock_period or stamp < last_clock):
                 msg = Clock()
-                msg.clock.sec, msg.clock.nanosec = divmod(stamp, _NS)
-                self.clock.publish(msg)
+                msg.clock.sec, msg.clock.nanosec = divmod(stamp, NS)
+                try:
+                    self.clock.publish(msg)
+                except Exception:  # context shut down by a signal
+                    if not rclpy.ok():
+                        return False
+                    raise
                 last_clock = stamp
-            self.publishers[connection.topic].publish(bytes(raw))
+            try:
+                self.publishers[topic].publish(bytes(raw))
+            except Exception:  # SIGINT/SIGTERM invalidated the context between two checks
+                if not rclpy.ok():
+                    return False
+                raise
             self.published += 1
         return True
 
 
-def main(args=None):
-    """Replay a bag; return the exit code."""
-    argv = sys.argv if args is None else args
-    try:
-        options = parse_args(remove_ros_args(argv)[1:])
-    except SystemExit as error:
-        return int(error.code or 0)
+def _run(argv):
+    options = parse_args(remove_ros_args(argv)[1:])
     rclpy.init(args=argv)
     node = rclpy.create_node('replay')
     replayer = None
-    code = 0
+    start = time.monotonic()
     try:
         replayer = Replayer(node, options)
         if options.wait_subscribers > 0 and not replayer.wait_for_subscribers(
@@ -195,20 +269,25 @@ def main(args=None):
         start = time.monotonic()
         while replayer.play_once() and options.loop:
             pass
-        print(f'replay: published {replayer.published} messages in '
-              f'{time.monotonic() - start:.1f} s', flush=True)
+        if rclpy.ok():
+            print(f'replay: published {replayer.published} messages in '
+                  f'{time.monotonic() - start:.1f} s', flush=True)
+        else:
+            print(f'replay: stopped after {replayer.published} messages', flush=True)
     except (KeyboardInterrupt, ExternalShutdownException):
         if replayer is not None:
             print(f'replay: stopped after {replayer.published} messages', flush=True)
-    except ValueError as error:
-        print(f'replay: {error}', file=sys.stderr)
-        code = 2
     finally:
         if replayer is not None:
             replayer.close()
         node.destroy_node()
         rclpy.try_shutdown()
-    return code
+    return 0
+
+
+def main(args=None):
+    """Replay a bag; return the exit code (0 at the end or on a signal, 2 on bad input)."""
+    return run_main('replay', _run, args, handle_sigterm=False)
 
 
 if __name__ == '__main__':

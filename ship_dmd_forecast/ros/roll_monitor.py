@@ -10,21 +10,26 @@ horizon, when it is predicted to happen (bag/ROS time = ``header.stamp`` +
 consumer: find the variable by name in ``joint_names`` (never by position), take timing
 from ``header.stamp`` and ``time_from_start`` (never from the arrival time).
 
-Parameters: ``trajectory_topic`` (default ``/forecaster/forecast/trajectory``),
-``variable`` (``roll``), ``limit`` (0.35 rad, about 20 deg; in the variable's SI unit),
+With ``method: auto`` the forecaster also publishes its prediction interval
+(``~/forecast/lower`` and ``~/forecast/upper``, same stamp and timing); the monitor then
+logs the probability that the variable exceeds its limit somewhere over the horizon
+(:func:`exceedance_probability`).
+
+Parameters: ``trajectory_topic`` (default ``/forecaster/forecast/trajectory``; the band
+topics are its siblings ``lower`` and ``upper``), ``variable`` (``roll``), ``limit`` (0.35
+rad, about 20 deg; in the variable's SI unit), ``interval_level`` (the forecaster's, 0.9),
 ``degrees`` (print angles in degrees, default true).
 """
 import math
 import sys
 
 import numpy as np
-import rclpy
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from ship_dmd_forecast.executable import ros_session, run_main, spin
+from ship_dmd_forecast.messages import NS
 from trajectory_msgs.msg import JointTrajectory
-
-_NS = 1_000_000_000
 
 
 def peak(msg, variable):
@@ -45,9 +50,49 @@ def peak(msg, variable):
     j = names.index(variable)
     values = np.array([p.positions[j] for p in msg.points])
     k = int(np.argmax(np.abs(values)))
-    lead = msg.points[k].time_from_start.sec + msg.points[k].time_from_start.nanosec / _NS
-    issued = msg.header.stamp.sec + msg.header.stamp.nanosec / _NS
+    lead = msg.points[k].time_from_start.sec + msg.points[k].time_from_start.nanosec / NS
+    issued = msg.header.stamp.sec + msg.header.stamp.nanosec / NS
     return abs(values[k]), float(values[k]), lead, issued + lead
+
+
+def exceedance_probability(forecast, lower, upper, limit, level):
+    """
+    Probability that ``|x|`` exceeds ``limit`` at some step of the horizon.
+
+    The band at ``level`` is read as a Gaussian error of deviation
+    ``sigma_k = (upper_k - lower_k) / (2 z)``, ``z`` the two-sided normal quantile of
+    ``level``, and the errors of one forecast as one common standardised error ``Z``
+    (``x_k = forecast_k + sigma_k Z``): a forecast that is high is high all along, which
+    is how the errors of a model forecast behave over a few waves. Then ``|x|`` exceeds the
+    limit somewhere iff ``Z > min_k (limit - forecast_k) / sigma_k`` or
+    ``Z < max_k (-limit - forecast_k) / sigma_k``, which gives a closed form. With
+    independent errors the probability would be higher; it is never lower than the largest
+    single-step probability, which this form is at least.
+
+    Parameters
+    ----------
+    forecast, lower, upper : array_like, shape (steps,)
+        Forecast and its interval, the variable's unit.
+    limit : float
+        Limit of ``|x|``, same unit, > 0.
+    level : float
+        Coverage of the interval, in (0, 1).
+
+    Returns
+    -------
+    float
+        Probability in [0, 1].
+
+    """
+    from scipy.stats import norm
+    forecast, lower, upper = (np.asarray(a, dtype=float) for a in (forecast, lower, upper))
+    z = norm.ppf(0.5 + level / 2.0)
+    sigma = np.maximum((upper - lower) / (2.0 * z), 1e-300)
+    above = float(np.min((limit - forecast) / sigma))
+    below = float(np.max((-limit - forecast) / sigma))
+    if below >= above:
+        return 1.0
+    return float(min(1.0, norm.sf(above) + norm.cdf(below)))
 
 
 class RollMonitor(Node):
@@ -61,11 +106,18 @@ class RollMonitor(Node):
         self.variable = self.declare_parameter('variable', 'roll').value
         self.limit = self.declare_parameter('limit', 0.35).value
         self.degrees = self.declare_parameter('degrees', True).value
+        self.level = self.declare_parameter('interval_level', 0.9).value
         self.received = 0
         self.last = None
+        self.probability = None
         self._warned = False
-        self.create_subscription(JointTrajectory, topic, self.on_trajectory,
-                                 QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
+        self._latest = {}
+        qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        self.create_subscription(JointTrajectory, topic, self.on_trajectory, qos)
+        base = topic.rsplit('/', 1)[0]
+        for band in ('lower', 'upper'):
+            self.create_subscription(JointTrajectory, f'{base}/{band}',
+                                     lambda msg, band=band: self.on_band(band, msg), qos)
 
     def on_trajectory(self, msg):
         """Log the predicted peak of ``variable`` in one forecast."""
@@ -85,22 +137,45 @@ class RollMonitor(Node):
             f'predicted max |{self.variable}| {magnitude * scale:.2f} {unit} '
             f'({value * scale:+.2f}) in {lead:.1f} s (t = {when:.1f} s), '
             f'limit {self.limit * scale:.1f} {unit}: {verdict}')
+        self._latest['forecast'] = msg
+        self._band_probability()
+
+    def on_band(self, band, msg):
+        """Keep the latest lower or upper band; report once all three match."""
+        self._latest[band] = msg
+        self._band_probability()
+
+    def _band_probability(self):
+        msgs = [self._latest.get(k) for k in ('forecast', 'lower', 'upper')]
+        if any(m is None for m in msgs) or len({(m.header.stamp.sec, m.header.stamp.nanosec)
+                                                for m in msgs}) != 1:
+            return
+        names = list(msgs[0].joint_names)
+        if self.variable not in names:
+            return
+        j = names.index(self.variable)
+        series = [[p.positions[j] for p in m.points] for m in msgs]
+        self.probability = exceedance_probability(*series, self.limit, self.level)
+        self._latest.clear()
+        self.get_logger().info(f'probability that |{self.variable}| exceeds the limit over '
+                               f'the horizon: {self.probability:.3f}')
+
+
+def _run(argv):
+    with ros_session(argv):
+        node = RollMonitor()
+        try:
+            executor = SingleThreadedExecutor()
+            executor.add_node(node)
+            spin(executor)
+        finally:
+            node.destroy_node()
+    return 0
 
 
 def main(args=None):
-    """Run the monitor until SIGINT or SIGTERM; return 0."""
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = RollMonitor()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    """Run the monitor until SIGINT or SIGTERM; return 0 (2 on a bad parameter)."""
+    return run_main('roll_monitor', _run, args, handle_sigterm=False)
 
 
 if __name__ == '__main__':

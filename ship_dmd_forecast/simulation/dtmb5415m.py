@@ -1,7 +1,7 @@
 # Copyright 2026 ship_dmd_forecast contributors
 # SPDX-License-Identifier: Apache-2.0
 """
-Full-scale 5415M course keeping in long-crested stern-quartering JONSWAP seas.
+Full-scale 5415M course keeping in stern-quartering JONSWAP seas (long- or short-crested).
 
 A physically motivated stand-in for the paper's URANS series (which is not public). The ship
 is the US Navy combatant 5415M with the SIMMAN 2014 particulars (Lpp 142 m, B 19.06 m,
@@ -10,52 +10,58 @@ twin spade rudders of 30.8 m^2 in total, rudder rate 9 deg/s), at Fr 0.33.
 
 Model
 -----
-* **Hull geometry.** A licence-clean parametric hull: sectional area
-  ``A(x) = CM B T (1 - |2x/L|^na)`` and waterline breadth ``b(x) = B (1 - |2x/L|^nw)`` with
-  ``na = CP / (1 - CP)`` and ``nw = CWP / (1 - CWP)`` so that the prismatic and waterplane
-  coefficients are met; ``CWP = (1 + 2 CB) / 3`` (Schneekluth & Bertram 1998, *Ship Design
-  for Efficiency and Economy*, 2nd ed., eq. for the waterplane coefficient; judgement, the
-  5415M waterplane is not in the SIMMAN data).
-* **Heave and pitch** (linear, frequency domain). Per wave component, strip integration of
-  the Froude-Krylov force with the Smith correction ``exp(-k A/b)`` (e.g. Lloyd 1989,
-  *Seakeeping: Ship Behaviour in Rough Weather*), sectional added mass of a
-  semicircle ``rho pi b^2 / 8`` and radiation damping ``rho g^2 Abar^2 / |w_e|^3`` with the
-  box-section amplitude ratio ``Abar = 2 sin(k_e b / 2) exp(-k_e T_m)`` used by Jensen,
-  Mansour & Olsen (2004, Ocean Engineering 31:61-85). Heave and pitch are uncoupled (the
-  parametric hull is fore-aft symmetric). Forward speed enters through the encounter
-  frequency ``w_e`` of each component at the mean relative heading; the response is then
-  evaluated with the phase of each component at the ship's actual position, so the record
-  never comes from a mapping by ``w_e`` alone. Diffraction and the speed-dependent
-  strip-theory cross terms are neglected (judgement: at ``w_e < 0.6 rad/s`` the motions are
-  quasi-static, far below the heave and pitch resonances near 1 rad/s).
-* **Roll** (nonlinear, time domain): ``(Ixx + A44) p' + B1 p + B2 p|p| + rho g V GZ(phi) =
-  K_wave + K_coupling`` with the wall-sided restoring curve ``GZ = sin(phi) (GM + BM/2
-  tan^2 phi)`` (e.g. Rawson & Tupper 2001, *Basic Ship Theory*, 5th ed.), valid up to
-  deck-edge immersion, so beyond about 25 deg it is a documented approximation,
-  ``BM = CWP^2 B^2 / (12 CB T)`` (waterplane inertia ``CWP^2 L B^3 / 12``, judgement). The
-  added inertia ``A44 = 0.2 Ixx`` is judgement, chosen so that the natural frequency is the
-  0.57 rad/s found by panel computations on a public 5415 mesh with this loading. Damping
-  follows Ikeda's component method as summarised by Himeno (1981, Univ. Michigan NAME
-  Report 239): the lift component at forward speed (linear) and the bilge-keel normal-force
-  component, whose drag coefficient ``C_D = 22.5 b_BK / (pi r_b phi_a) + 2.4`` splits into a
-  linear part (evaluated at the roll response frequency 0.42 rad/s) and a quadratic part,
-  applied to each of the two keels (span 0.6 m, length 0.3 Lpp: GUESS); a linear
-  residual for friction, eddy and wave damping (judgement, ``zeta = 0.02``) completes it.
-  The wave excitation is the Froude-Krylov beam-sea form ``rho g V GM * effective slope``,
-  the effective slope being the transverse slope ``k sin(mu)`` of each component averaged
-  along the hull with weights ``b(x)^3`` and over the draught; heel moments of the hull
-  lateral force and of the rudder force couple roll to sway, yaw and rudder (one way: roll
-  does not feed back into the sway and yaw equations).
-* **Surge, sway, yaw**: linear manoeuvring model with the sway/yaw derivatives of Clarke,
-  Gedling & Hine (1983, Trans RINA 125:45-68) from the main particulars; surge added mass
-  5 % of the mass (judgement); resistance ``R0 (u/U0)^2`` with ``R0`` from the ITTC-1957
+* **Hull and loading** (:mod:`.hydrostatics`): a licence-clean parametric hull with Lame-curve
+  sections that meets Lpp, B, T, CB and CM; its waterline fullness is solved so that
+  KM = KB + BM = 9.50 m, i.e. GM 1.95 m (SIMMAN) at KG 7.55 m (the 5415 family's standard
+  loading). Displacement, KB, BM, KM, KG and GM are computed from the hull once and used
+  everywhere (stiffness, excitation, lever arms, damping), and stated in the metadata.
+* **Hydrodynamics** (:mod:`.bem`): a committed zero-speed linear BEM table computed with
+  capytaine on a panel mesh of the same hull: 6 x 6 added mass and radiation damping and
+  Froude-Krylov plus diffraction excitation per heading. Excitation is taken at each wave
+  component's absolute frequency and relative heading, radiation at its absolute encounter
+  frequency ``|w_e|`` (forward speed enters only through ``w_e``; see :mod:`.bem` for what
+  a forward-speed BEM would add).
+* **Heave and pitch** (linear, frequency domain): per wave component the coupled heave-pitch
+  equations ``[C - w_e^2 (M + A(|w_e|)) - i w_e B(|w_e|)] x = X(w, mu) a`` with the hull's
+  stiffness; the response is evaluated with the phase of each component at the ship's
+  actual position, so the record never comes from a mapping by ``w_e`` alone.
+* **Sway, roll and yaw** (coupled, time domain): the 3 x 3 rigid-body plus added-mass matrix
+  of (v, p, r) carries the coefficients of the slow and free motions: sway and yaw and their
+  coupling at the table's lowest frequency (0.05 rad/s, the manoeuvring limit), roll and its
+  couplings at the roll natural frequency (solved with ``A44(w_n)``), the roll radiation
+  damping ``B44(w_n)``. Their frequency dependence at every component's encounter frequency
+  enters as a per-component correction force ``-(s dA + dB) V_j`` (``s = -i w_e``) evaluated
+  on the component's linear response ``V_j`` of the linearised ship (manoeuvring damping,
+  autopilot, roll damping by stochastic linearisation of the quadratic term, e.g. Roberts &
+  Spanos 1990, *Random Vibration and Statistical Linearization*): exact for the linear system,
+  a first-order approximation once roll is nonlinear. Roll keeps its nonlinear restoring and
+  viscous damping on top: ``(Ixx + A44) p' + ... + B1 p + B2 p|p| + rho g V GZ(phi) = K`` with
+  the wall-sided ``GZ = sin(phi) (GM + BM/2 tan^2 phi)`` (e.g. Rawson & Tupper 2001, *Basic
+  Ship Theory*, 5th ed.), valid up to deck-edge immersion, so beyond about 25 deg it is a
+  documented approximation. Viscous damping follows Ikeda's component method as summarised by
+  Himeno (1981, Univ. Michigan NAME Report 239): the lift component at forward speed (linear)
+  and the bilge-keel normal-force component, whose drag coefficient
+  ``C_D = 22.5 b_BK / (pi r_b phi_a) + 2.4`` splits into a linear part (evaluated at the
+  roll response frequency 0.42 rad/s) and a quadratic part, applied to each of the two keels
+  (span 0.6 m, length 0.3 Lpp: GUESS); a linear residual for hull friction and eddies
+  (judgement, ``zeta = 0.02``, as before the BEM; the BEM wave damping adds about 5 %)
+  completes it. Heel
+  moments of the hull lateral force and of the rudder force couple roll to the manoeuvring.
+  ``linear=True`` replaces GZ by ``GM phi`` and the quadratic damping by its stochastic
+  linearisation: the linear-only run whose statistics must match the frequency-domain
+  prediction (``linear_prediction_std`` in the metadata).
+* **Sea**: long-crested, or short-crested with cos-2s spreading (``spreading_s``, see
+  :mod:`.waves`); every component has its own relative heading.
+* **Surge, sway, yaw manoeuvring**: linear damping derivatives ``Yv, Yr, Nv, Nr`` of Clarke,
+  Gedling & Hine (1983, Trans RINA 125:45-68) from the main particulars (lift forces at
+  speed, absent from the zero-speed BEM); added masses from the BEM table; resistance
+  ``R0 (u/U0)^2`` with ``R0`` from the ITTC-1957
   friction line, form factor 1.1 and wave-resistance coefficient ``CW = 1.5e-3`` at Fr 0.33
   (judgement) on the Denny-Mumford wetted surface ``1.7 L T + V/T`` (e.g. Molland,
   Turnock & Hudson 2017, *Ship Resistance and Propulsion*); the propeller runs at
   fixed revolutions, thrust balancing calm-water resistance at ``U0`` with
   ``d ln(thrust) / d ln(u) = -1.5`` (judgement). First-order wave forces in surge, sway and
-  yaw are the Froude-Krylov plus long-wave diffraction (sway added mass of a flat plate of
-  the local draught, ``rho pi T^2 / 2``) force of each component at the actual position.
+  yaw are the BEM excitation of each component at the actual position.
 * **Rudder and autopilot**: rudder lift ``0.5 rho A_R u^2 C_La delta`` with Fujii's
   formula ``C_La = 6.13 L_R / (L_R + 2.25)`` as used by Yasukawa & Yoshimura (2015, J Mar Sci
   Technol 20:37-52) (aspect ratio ``L_R = 1.5``, judgement; inflow at the ship speed, the
@@ -91,34 +97,26 @@ import math
 
 import numpy as np
 
+from . import bem
+from . import hydrostatics as hs
+from .hydrostatics import (BWL, CB, CM, DRAUGHT, GM, KG, KXX_B, KZZ_L, LPP,  # noqa: F401
+                           RHO)
 from .record import ShipRecord
 from .waves import encounter_frequency, G_STANDARD, jonswap_wave
 
-SIMULATOR_VERSION = '1.0'
+SIMULATOR_VERSION = '2.0'
 
-RHO = 1025.0
-"""Sea-water density [kg/m^3]."""
 NU = 1.19e-6
 """Sea-water kinematic viscosity at 15 deg C [m^2/s] (ITTC procedure 7.5-02-01-03, 2011)."""
 
-# SIMMAN 2014, 'US Navy combatant, 5415M' (full scale).
-LPP = 142.0
-BWL = 19.06
-DRAUGHT = 6.15
-VOLUME = 8424.4
-CB = 0.507
-CM = 0.821
-GM = 1.95
-KXX_B = 0.37
-KZZ_L = 0.25
+VOLUME = hs.hull()['volume']
+"""Displaced volume of the parametric hull [m^3] (SIMMAN: 8424.4 m^3)."""
 RUDDER_AREA = 30.8
 RUDDER_RATE = math.radians(9.0)
 RUDDER_MAX = math.radians(35.0)
 
 # Judgement inputs (documented in the module docstring).
 KYY_L = 0.25            # pitch radius of gyration / Lpp, assumed equal to kzz/Lpp
-KG = 7.55               # centre of gravity above keel [m]; GUESS (lever arms, roll damping)
-ROLL_ADDED_INERTIA = 0.2
 RESIDUAL_ROLL_ZETA = 0.02
 BILGE_KEEL_SPAN = 0.6   # [m], GUESS
 BILGE_KEEL_LENGTH = 0.3 * LPP  # [m] each, GUESS
@@ -127,32 +125,19 @@ RUDDER_Z_ABOVE_KEEL = 3.0  # rudder centre of pressure above keel [m], GUESS
 THRUST_SLOPE = -1.5
 CW_WAVE = 1.5e-3
 FORM_FACTOR = 1.1
-N_STATIONS = 81
 # Wave band [0.5, 6] wp: waves shorter than about 3.6 m (lambda/L < 0.026) are cut; their
 # loads average out over the hull, but they carry a visible part of the first encounter
 # moment (overtaking waves), hence the wide band (judgement).
 OMEGA_MIN_WP = 0.5
 OMEGA_MAX_WP = 6.0
+#: Indices of (sway, roll, yaw) and (heave, pitch) in the BEM's 6 DOFs.
+SRY = [1, 3, 5]
+HP = [2, 4]
 
 
 def _hull():
-    """Return the parametric hull's stations and sectional properties."""
-    cp = CB / CM
-    cwp = (1.0 + 2.0 * CB) / 3.0
-    na = cp / (1.0 - cp)
-    nw = cwp / (1.0 - cwp)
-    x = np.linspace(-0.5 * LPP, 0.5 * LPP, N_STATIONS)
-    s = np.abs(2.0 * x / LPP)
-    area = CM * BWL * DRAUGHT * (1.0 - s ** na)
-    breadth = BWL * (1.0 - s ** nw)
-    # Mean sectional draught A/b; at the ends both vanish with ratio na/nw.
-    with np.errstate(invalid='ignore', divide='ignore'):
-        tm = np.where(breadth > 1e-9, area / np.maximum(breadth, 1e-12),
-                      CM * DRAUGHT * na / nw)
-    w = np.full(N_STATIONS, LPP / (N_STATIONS - 1))
-    w[0] = w[-1] = 0.5 * w[0]   # trapezoidal weights
-    return {'x': x, 'area': area, 'breadth': breadth, 'tm': tm, 'dx': w, 'cwp': cwp,
-            'cp': cp}
+    """Return the parametric hull's stations, sectional properties and hydrostatics."""
+    return hs.hull()
 
 
 def _clarke_derivatives(u0):
@@ -241,9 +226,18 @@ def _encounter_moments(amps, omegas, u0, mu):
     return 2.0 * math.pi * float(np.sum(e)) / float(np.sum(e * we))
 
 
-def _transfer_functions(wave, u0, mu):
+def _strip_transfer_functions(wave, u0, mu):
     """
-    Complex coefficients of the wave loads and linear responses per component.
+    Strip-theory loads and heave/pitch responses (the reference the BEM replaced).
+
+    Strip integration of the Froude-Krylov force with the Smith correction ``exp(-k A/b)``
+    (e.g. Lloyd 1989, *Seakeeping: Ship Behaviour in Rough Weather*), constant sectional
+    added mass of a semicircle ``rho pi b^2 / 8``, radiation damping ``rho g^2 Abar^2 /
+    |w_e|^3`` with the box-section amplitude ratio ``Abar = 2 sin(k_e b / 2) exp(-k_e T_m)``
+    of Jensen, Mansour & Olsen (2004, Ocean Engineering 31:61-85); roll excitation
+    ``rho g V GM`` times the ``b^3``-weighted transverse slope; horizontal loads
+    Froude-Krylov plus G.I. Taylor long-wave diffraction (sway added mass of a flat plate of
+    the local draught). Kept for the strip-versus-BEM comparison (``make hydro``).
 
     Parameters
     ----------
@@ -318,10 +312,164 @@ def _transfer_functions(wave, u0, mu):
     wb = b ** 3 * dx
     wb = wb / np.sum(wb)
     slope_avg = np.sum(wb * sinc_b * phase, axis=1)[:, None]
-    kroll = RHO * G_STANDARD * VOLUME * GM * 1j * k * smu * a * depth_avg * slope_avg
+    kroll = RHO * G_STANDARD * VOLUME * h['gm'] * 1j * k * smu * a * depth_avg * slope_avg
     return {'X': fx[:, 0], 'Y': fy[:, 0], 'N': fn[:, 0], 'K': kroll[:, 0],
             'heave': heave[:, 0], 'pitch': pitch[:, 0],
             'omega_e': we[:, 0], 'c33': c33, 'a33': a33, 'c55': c55, 'a55': a55}
+
+
+def _roll_reference_frequency(table, c44, i44_rigid):
+    """Roll natural frequency [rad/s] with the added inertia at that frequency (fixed point)."""
+    w = math.sqrt(c44 / i44_rigid)
+    for _ in range(50):
+        a, _ = table.radiation([w])
+        w_new = math.sqrt(c44 / (i44_rigid + a[0, 3, 3]))
+        if abs(w_new - w) < 1e-10:
+            break
+        w = w_new
+    return w_new
+
+
+def _ship_parameters(u0, kp, kd):
+    """Return the mass, stiffness and linear manoeuvring coefficients of the ship at ``u0``."""
+    table = bem.table()
+    h = _hull()
+    mass = h['mass']
+    dg = mass * G_STANDARD
+    ixx = mass * (KXX_B * BWL) ** 2
+    iyy = mass * (KYY_L * LPP) ** 2
+    izz = mass * (KZZ_L * LPP) ** 2
+    c44 = dg * h['gm']
+    w_roll = _roll_reference_frequency(table, c44, ixx)
+    a_lo, _ = table.radiation([table.omegas[0]])
+    a_n, b_n = table.radiation([w_roll])
+    # Reference (time-domain) added mass of (v, p, r): sway/yaw at the lowest frequency,
+    # roll and its couplings at the roll natural frequency; damping: roll only.
+    a_ref = a_lo[0][np.ix_(SRY, SRY)].copy()
+    a_ref[1, :] = a_n[0][3, SRY]
+    a_ref[:, 1] = a_n[0][SRY, 3]
+    b_ref = np.zeros((3, 3))
+    b_ref[1, 1] = b_n[0][3, 3]
+    d = _clarke_derivatives(u0)
+    c_la = 6.13 * RUDDER_ASPECT / (RUDDER_ASPECT + 2.25)
+    y_d = 0.5 * RHO * RUDDER_AREA * c_la      # times u^2 delta: lateral force magnitude
+    s_wet = 1.7 * LPP * DRAUGHT + VOLUME / DRAUGHT
+    re = u0 * LPP / NU
+    cf = 0.075 / (math.log10(re) - 2.0) ** 2
+    r0 = 0.5 * RHO * s_wet * u0 ** 2 * (FORM_FACTOR * cf + CW_WAVE)
+    return {
+        'table': table, 'hull': h, 'mass': mass, 'dg': dg, 'ixx': ixx, 'iyy': iyy,
+        'izz': izz, 'c44': c44, 'w_roll': w_roll, 'a_ref': a_ref, 'b_ref': b_ref,
+        'a11_ref': float(a_lo[0][0, 0]), 'd': d, 'y_d': y_d, 'r0': r0,
+        'x_r': -0.5 * LPP, 'z_r': RUDDER_Z_ABOVE_KEEL - KG, 'z_h': 0.5 * DRAUGHT - KG,
+        'kp': kp, 'kd': kd, 'u0': u0,
+        'rigid_sry': np.diag([mass, ixx, izz]),
+        'c_hp': np.array([[h['c33'], 0.0], [0.0, h['c55']]]),
+        'rigid_hp': np.diag([mass, iyy]),
+    }
+
+
+def _transfer_functions(wave, u0, psi_c=0.0, roll_b_linear=None, kp=2.0, kd=3.0, prm=None):
+    """
+    BEM transfer functions of every wave component (frequency domain, linear).
+
+    Parameters
+    ----------
+    wave : IrregularWave
+        The sea (per-component directions allowed).
+    u0 : float
+        Nominal speed [m/s].
+    psi_c : float, optional
+        Commanded course [rad]; relative headings are ``directions - psi_c``.
+    roll_b_linear : float, optional
+        Linear roll damping [N m s] of the linearised ship (default: the radiation damping
+        alone).
+    kp, kd : float, optional
+        Autopilot gains [-], [s].
+    prm : dict, optional
+        Output of :func:`_ship_parameters` (computed if omitted).
+
+    Returns
+    -------
+    dict
+        Complex arrays per component (amplitude included; ``Re(c exp(i theta))`` at the CG):
+        ``exc`` (n, 6) excitation [N, N m]; ``heave`` [m], ``pitch`` [rad]; linear responses
+        ``u, v, p, r`` [m/s, rad/s], ``roll`` [rad]; the time-domain loads ``X, Y, K, N``
+        (excitation plus the radiation correction) [N, N m]; ``omega_e`` [rad/s].
+
+    """
+    prm = prm or _ship_parameters(u0, kp, kd)
+    table = prm['table']
+    mu = wave.directions - psi_c
+    w = wave.omegas
+    we = encounter_frequency(w, u0, mu)
+    we_safe = np.where(np.abs(we) < 1e-6, np.where(we < 0.0, -1e-6, 1e-6), we)
+    exc = table.excitation(w, mu) * wave.amplitudes[:, None]
+    a, b = table.radiation(we)
+    s = -1j * we_safe
+    # Heave and pitch: [C - we^2 (M + A) - i we B] x = X.
+    lhs = (prm['c_hp'][None] - (we_safe ** 2)[:, None, None]
+           * (prm['rigid_hp'][None] + a[:, HP][:, :, HP])
+           + s[:, None, None] * b[:, HP][:, :, HP])
+    hp = np.linalg.solve(lhs, exc[:, HP][:, :, None])[:, :, 0]
+    # Sway, roll, yaw velocities V = (v, p, r): s (M + A) V + (B + D) V + C V / s = X.
+    d = prm['d']
+    b_lin = 0.0 if roll_b_linear is None else roll_b_linear
+    m_u = prm['mass'] * u0
+    damp = np.array([[-d['Yv'], 0.0, -(d['Yr'] - m_u)],
+                     [prm['z_h'] * d['Yv'], b_lin, prm['z_h'] * d['Yr']],
+                     [-d['Nv'], 0.0, -d['Nr']]])
+    y_delta = -prm['y_d'] * u0 ** 2
+    rud = np.array([y_delta, -prm['z_r'] * y_delta, prm['x_r'] * y_delta])
+    a3 = a[:, SRY][:, :, SRY]
+    b3 = b[:, SRY][:, :, SRY]
+    lhs = (s[:, None, None] * (prm['rigid_sry'][None] + a3) + b3 + damp[None])
+    lhs[:, 1, 1] += prm['c44'] / s
+    lhs[:, :, 2] += (prm['kp'] * (1.0 / s + prm['kd']))[:, None] * rud[None, :]
+    vel = np.linalg.solve(lhs, exc[:, SRY][:, :, None])[:, :, 0]
+    corr = -np.einsum('nij,nj->ni', s[:, None, None] * (a3 - prm['a_ref'][None])
+                      + (b3 - prm['b_ref'][None]), vel)
+    # Surge: s (m + A11) u + (B11 + d_u) u = X1, d_u the slope of resistance minus thrust.
+    d_u = prm['r0'] * (2.0 - THRUST_SLOPE) / u0
+    vu = exc[:, 0] / (s * (prm['mass'] + a[:, 0, 0]) + b[:, 0, 0] + d_u)
+    corr_u = -(s * (a[:, 0, 0] - prm['a11_ref']) + b[:, 0, 0]) * vu
+    return {'exc': exc, 'heave': hp[:, 0], 'pitch': hp[:, 1], 'u': vu, 'v': vel[:, 0],
+            'p': vel[:, 1], 'r': vel[:, 2], 'roll': vel[:, 1] / s,
+            'X': exc[:, 0] + corr_u, 'Y': exc[:, 1] + corr[:, 0],
+            'K': exc[:, 3] + corr[:, 1], 'N': exc[:, 5] + corr[:, 2], 'omega_e': we}
+
+
+def _linear_prediction(wave, u0, psi_c, b1, b2, prm):
+    """
+    Frequency-domain (linear BEM) prediction of the response statistics.
+
+    The quadratic roll damping is replaced by ``B1 + sqrt(8/pi) sigma_p B2`` (Gaussian
+    stochastic linearisation), iterated to a fixed point in ``sigma_p``.
+
+    Returns
+    -------
+    tf : dict
+        :func:`_transfer_functions` at the converged linear damping.
+    stats : dict
+        Standard deviations ``heave_m``, ``pitch_deg``, ``roll_deg``, ``roll_rate_deg_s``
+        and the equivalent linear roll damping ``roll_b_linear_N_m_s`` [N m s] (viscous
+        part, radiation excluded).
+
+    """
+    sigma_p = 0.05
+    for _ in range(30):
+        b_lin = b1 + math.sqrt(8.0 / math.pi) * sigma_p * b2
+        tf = _transfer_functions(wave, u0, psi_c, b_lin, prm=prm)
+        new = math.sqrt(0.5 * float(np.sum(np.abs(tf['p']) ** 2)))
+        if abs(new - sigma_p) < 1e-9:
+            break
+        sigma_p = new
+
+    def std(c):
+        return math.sqrt(0.5 * float(np.sum(np.abs(c) ** 2)))
+    return tf, {'heave_m': std(tf['heave']), 'pitch_deg': math.degrees(std(tf['pitch'])),
+                'roll_deg': math.degrees(std(tf['roll'])),
+                'roll_rate_deg_s': math.degrees(sigma_p), 'roll_b_linear_N_m_s': b_lin}
 
 
 def _response_series(wave, coeffs, t, x, y, chunk=4096):
@@ -336,9 +484,10 @@ def _response_series(wave, coeffs, t, x, y, chunk=4096):
 
 
 def simulate(duration_s, seed, dt_s=0.05, hs_m=7.0, tp_s=9.2, gamma=3.3, heading_deg=300.0,
-             froude=0.33, n_components=320, autopilot_kp=2.0, autopilot_kd_s=3.0):
+             froude=0.33, n_components=320, autopilot_kp=2.0, autopilot_kd_s=3.0,
+             spreading_s=None, linear=False):
     """
-    Simulate 5415M course keeping in long-crested JONSWAP waves.
+    Simulate 5415M course keeping in JONSWAP waves.
 
     Parameters
     ----------
@@ -355,8 +504,8 @@ def simulate(duration_s, seed, dt_s=0.05, hs_m=7.0, tp_s=9.2, gamma=3.3, heading
     gamma : float, optional
         JONSWAP peak-enhancement factor [-] (3.3 is judgement; the paper does not state it).
     heading_deg : float, optional
-        Wave direction of travel relative to the course [deg], counter-clockwise, 0 =
-        following seas.
+        (Principal) wave direction of travel relative to the course [deg],
+        counter-clockwise, 0 = following seas.
     froude : float, optional
         Froude number ``U / sqrt(g Lpp)`` [-].
     n_components : int, optional
@@ -365,6 +514,12 @@ def simulate(duration_s, seed, dt_s=0.05, hs_m=7.0, tp_s=9.2, gamma=3.3, heading
         Proportional gain [rad rudder / rad heading error] (judgement).
     autopilot_kd_s : float, optional
         Derivative time [s] (rudder ``-kp (psi_err + kd r)``; judgement).
+    spreading_s : float, optional
+        cos-2s spreading parameter [-] of a short-crested sea; ``None`` (default) for a
+        long-crested sea.
+    linear : bool, optional
+        Linear-only run: ``GZ = GM phi`` and the quadratic roll damping replaced by its
+        stochastic linearisation (the check against the frequency-domain prediction).
 
     Returns
     -------
@@ -389,47 +544,40 @@ def simulate(duration_s, seed, dt_s=0.05, hs_m=7.0, tp_s=9.2, gamma=3.3, heading
     u0 = froude * math.sqrt(G_STANDARD * LPP)
     psi_c = 0.0
     b_wave = psi_c + math.radians(heading_deg)
-    mu0 = b_wave - psi_c
     wp = 2.0 * math.pi / tp_s
     wave = jonswap_wave(hs_m, tp_s, gamma, b_wave, seed, n_components=n_components,
-                        omega_min=OMEGA_MIN_WP * wp, omega_max=OMEGA_MAX_WP * wp)
+                        omega_min=OMEGA_MIN_WP * wp, omega_max=OMEGA_MAX_WP * wp,
+                        spreading_s=spreading_s)
+    mu = wave.directions - psi_c
 
-    # Roll parameters.
-    mass = RHO * VOLUME
-    ixx = mass * (KXX_B * BWL) ** 2
-    i44 = (1.0 + ROLL_ADDED_INERTIA) * ixx
-    dg = mass * G_STANDARD
-    h = _hull()
-    bm = h['cwp'] ** 2 * BWL ** 2 / (12.0 * CB * DRAUGHT)
-    omega_n = math.sqrt(dg * GM / i44)
+    kp, kd = autopilot_kp, autopilot_kd_s
+    prm = _ship_parameters(u0, kp, kd)
+    h = prm['hull']
+    mass, dg, c44 = prm['mass'], prm['dg'], prm['c44']
+    gm, bm = h['gm'], h['bm']
+    i44 = prm['ixx'] + prm['a_ref'][1, 1]
+    omega_n = prm['w_roll']
     omega_roll_design = 0.42
     damp = _roll_damping(u0, omega_roll_design)
-    b_res = 2.0 * RESIDUAL_ROLL_ZETA * math.sqrt(dg * GM * i44)
+    b_res = 2.0 * RESIDUAL_ROLL_ZETA * math.sqrt(c44 * i44)
     b1 = damp['B_lift'] + damp['B_bk_linear'] + b_res
     b2 = damp['B2']
-
-    tf = _transfer_functions(wave, u0, mu0)
+    tf, prediction = _linear_prediction(wave, u0, psi_c, b1, b2, prm)
+    if linear:
+        b1, b2 = prediction['roll_b_linear_N_m_s'], 0.0
+    b1_total = b1 + prm['b_ref'][1, 1]   # viscous plus radiation at the reference
     fc = np.stack([tf['X'], tf['Y'], tf['N'], tf['K']])
     fre, fim = fc.real.copy(), fc.imag.copy()
     kx, ky, om, eps = wave.kx, wave.ky, wave.omegas, wave.phases
 
-    # Manoeuvring model.
-    d = _clarke_derivatives(u0)
-    izz = mass * (KZZ_L * LPP) ** 2
-    m11 = mass * 1.05
-    m_sy = np.array([[mass - d['Yvd'], -d['Yrd']], [-d['Nvd'], izz - d['Nrd']]])
-    inv = np.linalg.inv(m_sy)
-    i11, i12, i21, i22 = (float(v) for v in inv.ravel())
+    # Manoeuvring model with the coupled (v, p, r) mass matrix.
+    d = prm['d']
+    m11 = mass + prm['a11_ref']
+    inv = np.linalg.inv(prm['rigid_sry'] + prm['a_ref'])
+    inv = tuple(tuple(float(v) for v in row) for row in inv)
+    (i11, i12, i13), (i21, i22, i23), (i31, i32, i33) = inv
     yv, yr, nv, nr = d['Yv'], d['Yr'], d['Nv'], d['Nr']
-    s_wet = 1.7 * LPP * DRAUGHT + VOLUME / DRAUGHT
-    re = u0 * LPP / NU
-    cf = 0.075 / (math.log10(re) - 2.0) ** 2
-    r0 = 0.5 * RHO * s_wet * u0 ** 2 * (FORM_FACTOR * cf + CW_WAVE)
-    c_la = 6.13 * RUDDER_ASPECT / (RUDDER_ASPECT + 2.25)
-    y_d = 0.5 * RHO * RUDDER_AREA * c_la      # times u^2 delta: lateral force magnitude
-    x_r = -0.5 * LPP
-    z_r = RUDDER_Z_ABOVE_KEEL - KG            # rudder centre relative to G (z up)
-    z_h = 0.5 * DRAUGHT - KG                  # hull lateral force centre, judgement
+    r0, y_d, x_r, z_r, z_h = prm['r0'], prm['y_d'], prm['x_r'], prm['z_r'], prm['z_h']
     inv_u0 = 1.0 / u0
 
     def deriv(st, fx, fy, fn, fk, dl):
@@ -441,12 +589,16 @@ def simulate(duration_s, seed, dt_s=0.05, hs_m=7.0, tp_s=9.2, gamma=3.3, heading
         yh = yv * v + yr * r
         ysum = yh - mass * u * r + yrud + fy
         nsum = nv * v + nr * r + x_r * yrud + fn
-        s_phi = math.sin(phi)
-        tphi = math.tan(phi)
-        gz = s_phi * (GM + 0.5 * bm * tphi * tphi)
-        k_sum = fk - b1 * p - b2 * p * abs(p) - dg * gz - z_h * yh - z_r * yrud
-        return (x_force / m11, i11 * ysum + i12 * nsum, i21 * ysum + i22 * nsum, r,
-                u * cps - v * sps, u * sps + v * cps, p, k_sum / i44)
+        if linear:
+            gz = gm * phi
+        else:
+            tphi = math.tan(phi)
+            gz = math.sin(phi) * (gm + 0.5 * bm * tphi * tphi)
+        k_sum = fk - b1_total * p - b2 * p * abs(p) - dg * gz - z_h * yh - z_r * yrud
+        return (x_force / m11, i11 * ysum + i12 * k_sum + i13 * nsum,
+                i31 * ysum + i32 * k_sum + i33 * nsum, r,
+                u * cps - v * sps, u * sps + v * cps, p,
+                i21 * ysum + i22 * k_sum + i23 * nsum)
 
     def forces(tt, xx, yy):
         th = kx * xx + ky * yy - om * tt + eps
@@ -463,7 +615,6 @@ def simulate(duration_s, seed, dt_s=0.05, hs_m=7.0, tp_s=9.2, gamma=3.3, heading
     f_now = forces(0.0, 0.0, 0.0)
     max_step = RUDDER_RATE * dt_s
     hdt = 0.5 * dt_s
-    kp, kd = autopilot_kp, autopilot_kd_s
     for n in range(n_steps):
         u, v, r, psi, xe, ye, phi, p = state
         err = math.remainder(psi - psi_c, 2.0 * math.pi)
@@ -505,14 +656,17 @@ def simulate(duration_s, seed, dt_s=0.05, hs_m=7.0, tp_s=9.2, gamma=3.3, heading
     body_velocity = np.column_stack([u, v, w_rate, p, q_rate, r])
     max_roll = float(np.degrees(np.max(np.abs(phi))))
     finite = bool(np.all(np.isfinite(out)) and np.all(np.isfinite(heave)))
-    zeta_eq = (b1 + 8.0 / (3.0 * math.pi) * omega_roll_design * math.radians(15.0) * b2) / (
-        2.0 * math.sqrt(dg * GM * i44))
+    zeta_eq = (b1_total + 8.0 / (3.0 * math.pi) * omega_roll_design * math.radians(15.0)
+               * b2) / (2.0 * math.sqrt(c44 * i44))
     metadata = {
         'case': '5415m', 'seed': seed, 'simulator_version': SIMULATOR_VERSION,
         'hs_m': float(hs_m), 'tp_s': float(tp_s), 'gamma': float(gamma),
         'heading_deg': float(heading_deg), 'froude': float(froude),
+        'spreading_s': None if spreading_s is None else float(spreading_s),
+        'crests': 'long' if spreading_s is None else 'short (cos-2s)',
+        'linear_only': bool(linear),
         'nominal_speed_m_s': u0, 'dt_s': float(dt_s), 'duration_s': float(t[-1]),
-        'mean_encounter_period_s': _encounter_moments(wave.amplitudes, wave.omegas, u0, mu0),
+        'mean_encounter_period_s': _encounter_moments(wave.amplitudes, wave.omegas, u0, mu),
         'max_abs_roll_deg': max_roll, 'roll_exceeds_45_deg': max_roll > 45.0,
         'finite': finite,
         'mean_speed_m_s': float(np.mean(u)),
@@ -525,15 +679,23 @@ def simulate(duration_s, seed, dt_s=0.05, hs_m=7.0, tp_s=9.2, gamma=3.3, heading
         'n_wave_components': int(wave.n_components),
         'wave_hs_components_m': wave.significant_height(),
         'roll_natural_frequency_rad_s': omega_n,
-        'roll_damping_B1_N_m_s': b1, 'roll_damping_B2_N_m_s2': b2,
+        'roll_damping_B1_N_m_s': b1_total, 'roll_damping_B2_N_m_s2': b2,
         'roll_equivalent_damping_ratio_at_15deg': zeta_eq,
-        'gm_m': GM, 'bm_m': bm, 'kg_m': KG,
+        'displacement_m3': h['volume'], 'kb_m': h['kb'], 'bm_m': bm, 'km_m': h['km'],
+        'kg_m': h['kg'], 'gm_m': gm, 'kxx_m': KXX_B * BWL, 'cwp': h['cwp'],
+        'roll_added_inertia_ratio': prm['a_ref'][1, 1] / prm['ixx'],
+        'linear_prediction_std': dict(prediction),
+        'hydrodynamics': 'zero-speed linear BEM table (capytaine %s, %d hull + %d lid panels); '
+                         'excitation at w, radiation at |w_e|'
+                         % (prm['table'].data['capytaine_version'],
+                            prm['table'].data['mesh']['hull_panels'],
+                            prm['table'].data['mesh']['lid_panels']),
         'autopilot_kp': kp, 'autopilot_kd_s': kd,
         'rudder_limit_deg': 35.0, 'rudder_rate_limit_deg_s': 9.0,
         'wave_heading_convention': 'direction of travel, CCW from course, 0 = following',
-        'lpp_m': LPP, 'particulars_source': 'SIMMAN 2014 5415M',
-        'model': 'strip FK heave/pitch, nonlinear 1-DOF roll (Ikeda damping), Clarke 1983 '
-                 'linear manoeuvring, PD autopilot',
+        'lpp_m': LPP, 'particulars_source': 'SIMMAN 2014 5415M; KG of DTMB 5512 (Tokyo 2015)',
+        'model': 'BEM heave/pitch (frequency domain), coupled sway-roll-yaw with nonlinear '
+                 'roll (GZ, Ikeda damping), Clarke 1983 manoeuvring damping, PD autopilot',
     }
     return ShipRecord(case='5415m', time=t, position=position, euler=euler,
                       body_velocity=body_velocity, rudder=rud, wave_elevation=eta,

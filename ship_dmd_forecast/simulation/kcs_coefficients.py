@@ -25,6 +25,14 @@ Sources
     IMO Resolution MSC.137(76) (2002), Standards for ship manoeuvrability, and its explanatory
     notes MSC/Circ.1053: rudder rate (35 deg to 30 deg on the other side within 28 s, i.e.
     2.32 deg/s at full scale).
+[DNV10]
+    DNV-RP-C205 (2010), Environmental conditions and environmental loads, sect. 3.5.5:
+    JONSWAP spectrum and its recommended peak-enhancement factor 3.3 when no site data exist.
+[ITTC17]
+    ITTC Recommended Procedures 7.5-02-06-01 (2017), Free running model tests, and
+    7.5-02-07-02.1 (2017), Seakeeping experiments: instrumentation of a free-running model
+    (optical or carriage-based position tracking, inertial attitude sensor, rudder angle
+    transducer, propeller dynamometer) and the accuracy classes quoted for them.
 
 Values marked GUESS are judgement, kept as documented inputs: the IIHR model loading (GM,
 kxx) was not published with the paper, and no KCS-specific seakeeping or drift-force data
@@ -67,6 +75,10 @@ WATER_DENSITY = 998.2
 
 WATERPLANE_COEFFICIENT = (1.0 + 2.0 * BLOCK_COEFFICIENT) / 3.0
 """Waterplane coefficient CWP [-] from the estimate CWP = (1 + 2 CB)/3 [SB98]."""
+PRISMATIC_COEFFICIENT = BLOCK_COEFFICIENT / MIDSHIP_COEFFICIENT
+"""Longitudinal prismatic coefficient CP = CB / CM [-] (0.661) [SIMMAN08]; it sets the
+power-law sectional-area curve ``A(x) = CM B d (1 - |2x/L|^q)``, ``q = CP / (1 - CP)``, whose
+integral is the displacement volume (first-order surge force)."""
 
 # --- Loading: GUESS ------------------------------------------------------------------------
 GM_FULL_M = 0.60
@@ -201,3 +213,27 @@ a fully reflecting wall gives 0.5)."""
 DRIFT_MOMENT = 0.008
 """Amplitude of the mean drift yaw moment, N_D / (rho g a^2 L^2) [-], turning the ship towards
 beam waves. GUESS."""
+
+# --- Irregular-wave variant [DNV10] ---------------------------------------------------------
+JONSWAP_GAMMA = 3.3
+"""Peak-enhancement factor of the irregular KCS sea [-] (the [DNV10] default; the basin's own
+spectrum is not published)."""
+JONSWAP_COMPONENTS = 96
+"""Number of wave components of the irregular KCS sea [-]; their frequencies are drawn inside
+equal bins, so a 150 s record does not repeat."""
+
+# --- Basin instrumentation noise (GUESS within [ITTC17] accuracy classes) -------------------
+BASIN_NOISE_STD = {
+    'x': 1.0e-3, 'y': 1.0e-3, 'z': 0.5e-3,
+    'roll': 0.02, 'pitch': 0.02, 'yaw': 0.05,
+    'u': 2.0e-3, 'v': 2.0e-3, 'w': 2.0e-3,
+    'p': 0.1, 'q': 0.1, 'r': 0.1,
+    'rudder': 0.1,
+    'thrust': 0.02, 'torque': 3.0e-4,
+}
+"""Standard deviations of white sensor noise on a 2.7 m free-running model: position
+(optical/carriage tracking) 1 mm horizontal and 0.5 mm vertical [m]; roll, pitch 0.02 deg and
+yaw 0.05 deg [deg]; velocities 2 mm/s [m/s] (differentiated tracking at 100 Hz); angular rates
+0.1 deg/s [deg/s] (MEMS gyro noise over a 50 Hz bandwidth); rudder 0.1 deg [deg];
+thrust 0.02 N [N] and torque 3e-4 N m [N m] (about 0.7 % of their means, dynamometer
+cross-talk and electrical noise). GUESS: chosen inside the [ITTC17] accuracy classes."""

@@ -1,7 +1,7 @@
 # Copyright 2026 ship_dmd_forecast contributors
 # SPDX-License-Identifier: Apache-2.0
 """
-Linear (Airy) wave fields: regular waves and long-crested JONSWAP irregular seas.
+Linear (Airy) wave fields: regular waves and long- or short-crested JONSWAP irregular seas.
 
 Conventions
 -----------
@@ -11,7 +11,8 @@ Every component ``i`` has the phase
 
     theta_i(t, x, y) = k_i (x cos b + y sin b) - omega_i t + eps_i
 
-and contributes ``a_i cos(theta_i)`` to the elevation, so a simulator obtains the wave at a
+and contributes ``a_i cos(theta_i)`` to the elevation (in a short-crested sea each component
+has its own direction ``b_i`` in place of ``b``), so a simulator obtains the wave at a
 body's actual position (never through the encounter frequency alone). Linear (Airy) wave
 kinematics follow e.g. Newman (1977), *Marine Hydrodynamics*, MIT Press, and
 DNV-RP-C205 (2010), *Environmental conditions and environmental loads*, sect. 3.2.
@@ -19,6 +20,14 @@ DNV-RP-C205 (2010), *Environmental conditions and environmental loads*, sect. 3.
 The JONSWAP spectrum is the DNV-RP-C205 (2010) sect. 3.5.5 form with the normalising
 factor ``A_gamma = 1 - 0.287 ln(gamma)`` and the peak-width parameter 0.07 below and 0.09
 above the peak frequency.
+
+Short-crested seas use the cos-2s directional spreading of Longuet-Higgins, Cartwright &
+Smith (1963, *Ocean Wave Spectra*, Prentice-Hall, pp. 111-136),
+``D(b) = G(s) cos^(2s)((b - b0) / 2)`` on ``|b - b0| <= pi``, and the single-summation
+method: every frequency component gets one direction drawn from ``D`` (e.g. Goda 2010,
+*Random Seas and Design of Maritime Structures*, 3rd ed., sect. 2.3 and 11.2), so the field
+is ergodic and no two components share a frequency. Goda gives ``s = 10`` (``s_max`` of
+Mitsuyasu's spreading) for wind waves and 25 to 75 for swell.
 
 """
 import math
@@ -81,16 +90,20 @@ class _LinearWaveField:
     phases : array_like
         Component phases ``eps_i`` [rad].
     heading_rad : float
-        Direction of travel [rad], counter-clockwise from the earth x axis.
+        Direction of travel [rad], counter-clockwise from the earth x axis (the principal
+        direction of a short-crested sea).
     depth : float
         Water depth [m] (``inf`` for deep water).
     g : float
         Gravity [m/s^2].
+    directions_rad : array_like, optional
+        Per-component directions of travel [rad] (short-crested sea); default
+        ``heading_rad`` for all.
 
     """
 
     def __init__(self, amplitudes, omegas, phases, heading_rad, depth=math.inf,
-                 g=G_STANDARD):
+                 g=G_STANDARD, directions_rad=None):
         """Check the components and precompute wave numbers."""
         self.amplitudes = np.atleast_1d(np.asarray(amplitudes, dtype=float)).copy()
         self.omegas = np.atleast_1d(np.asarray(omegas, dtype=float)).copy()
@@ -111,11 +124,17 @@ class _LinearWaveField:
         if not (g > 0.0 and math.isfinite(g)):
             raise ValueError('g must be positive and finite')
         self.heading = float(heading_rad)
+        if directions_rad is None:
+            self.directions = np.full(n, self.heading)
+        else:
+            self.directions = np.atleast_1d(np.asarray(directions_rad, dtype=float)).copy()
+            if self.directions.size != n or not np.all(np.isfinite(self.directions)):
+                raise ValueError('directions_rad must be finite, one per component')
         self.depth = float(depth)
         self.g = float(g)
         self.wavenumbers = _dispersion_k(self.omegas, self.depth, self.g)
-        self.kx = self.wavenumbers * math.cos(self.heading)
-        self.ky = self.wavenumbers * math.sin(self.heading)
+        self.kx = self.wavenumbers * np.cos(self.directions)
+        self.ky = self.wavenumbers * np.sin(self.directions)
 
     @property
     def n_components(self):
@@ -234,14 +253,14 @@ class _LinearWaveField:
         if np.any(z_arr > 0.0) or np.any(z_arr < -self.depth):
             raise ValueError('z must lie between the sea bed and the still surface (z <= 0)')
         aw = self.amplitudes * self.omegas
-        cb, sb = math.cos(self.heading), math.sin(self.heading)
+        cb, sb = np.cos(self.directions), np.sin(self.directions)
 
         def f(tt, xx, yy, zz):
             th = self.phase(tt, xx, yy)
             fh, fv = self._depth_factors(zz[:, None])
-            uh = np.sum(aw * fh * np.cos(th), axis=-1)
+            uh = aw * fh * np.cos(th)
             uz = np.sum(aw * fv * np.sin(th), axis=-1)
-            return uh * cb, uh * sb, uz
+            return np.sum(uh * cb, axis=-1), np.sum(uh * sb, axis=-1), uz
         out = self._evaluate(f, (t, x, y, z_arr))
         return tuple(o[()] if o.ndim == 0 else o for o in out)
 
@@ -363,13 +382,16 @@ class IrregularWave(_LinearWaveField):
         Gravity [m/s^2].
     metadata : dict, optional
         Description of how the components were drawn (spectrum, seed, ...).
+    directions_rad : array_like, optional
+        Per-component directions [rad] of a short-crested sea.
 
     """
 
     def __init__(self, amplitudes, omegas, phases, heading_rad, depth=math.inf,
-                 g=G_STANDARD, metadata=None):
+                 g=G_STANDARD, metadata=None, directions_rad=None):
         """Store the components and their drawing description."""
-        super().__init__(amplitudes, omegas, phases, heading_rad, depth=depth, g=g)
+        super().__init__(amplitudes, omegas, phases, heading_rad, depth=depth, g=g,
+                         directions_rad=directions_rad)
         self.metadata = dict(metadata or {})
 
 
@@ -414,17 +436,45 @@ def jonswap_spectrum(omega, hs, tp, gamma=3.3):
     return out[()] if out.ndim == 0 else out
 
 
-def jonswap_wave(hs_m, tp_s, gamma, heading_rad, seed, n_components=256, omega_min=None,
-                 omega_max=None, depth=math.inf, g=G_STANDARD):
+def spreading_cos2s(angle, s):
     """
-    Draw a long-crested JONSWAP sea.
+    Evaluate the cos-2s directional spreading ``D`` [1/rad] (Longuet-Higgins et al. 1963).
+
+    Parameters
+    ----------
+    angle : array_like
+        Direction relative to the principal direction [rad], in ``[-pi, pi]``.
+    s : float
+        Spreading parameter [-], positive (larger is narrower).
+
+    Returns
+    -------
+    ndarray or float
+        ``G(s) cos^(2s)(angle / 2)`` with ``G(s) = Gamma(s + 1) / (2 sqrt(pi)
+        Gamma(s + 1/2))``, so that ``D`` integrates to one over ``[-pi, pi]``.
+
+    """
+    from scipy.special import gammaln
+    a = np.asarray(angle, dtype=float)
+    g_s = math.exp(gammaln(s + 1.0) - gammaln(s + 0.5)) / (2.0 * math.sqrt(math.pi))
+    out = np.where(np.abs(a) <= math.pi, g_s * np.abs(np.cos(0.5 * a)) ** (2.0 * s), 0.0)
+    return out[()] if out.ndim == 0 else out
+
+
+def jonswap_wave(hs_m, tp_s, gamma, heading_rad, seed, n_components=256, omega_min=None,
+                 omega_max=None, depth=math.inf, g=G_STANDARD, spreading_s=None):
+    """
+    Draw a long-crested or (with ``spreading_s``) short-crested JONSWAP sea.
 
     The band ``[omega_min, omega_max]`` is cut into ``n_components`` equal bins; each
     component's frequency is drawn uniformly inside its bin (so the record does not repeat
     with the bin width's period), its phase uniformly in ``[0, 2 pi)``, and its amplitude is
     ``sqrt(2 S(omega_i) d_omega)``. The amplitudes are finally rescaled so that
     ``4 sqrt(sum a_i^2 / 2) = hs_m`` exactly (compensating the truncation of the band and the
-    approximate JONSWAP normalisation).
+    approximate JONSWAP normalisation). With ``spreading_s`` every component then gets one
+    direction drawn from the cos-2s spreading by inverse transform sampling (the long-crested
+    draws come first, so a short-crested sea shares frequencies, phases and amplitudes with
+    the long-crested sea of the same seed).
 
     Parameters
     ----------
@@ -447,6 +497,9 @@ def jonswap_wave(hs_m, tp_s, gamma, heading_rad, seed, n_components=256, omega_m
         Water depth [m].
     g : float, optional
         Gravity [m/s^2].
+    spreading_s : float, optional
+        Spreading parameter ``s`` of :func:`spreading_cos2s`; ``None`` for a long-crested
+        sea.
 
     Returns
     -------
@@ -481,7 +534,21 @@ def jonswap_wave(hs_m, tp_s, gamma, heading_rad, seed, n_components=256, omega_m
     meta = {'spectrum': 'JONSWAP (DNV-RP-C205 2010, 3.5.5)', 'hs_m': float(hs_m),
             'tp_s': float(tp_s), 'gamma': float(gamma), 'seed': seed,
             'n_components': n_components, 'omega_min': w_lo, 'omega_max': w_hi}
-    return IrregularWave(amps, omegas, phases, heading_rad, depth=depth, g=g, metadata=meta)
+    directions = None
+    if spreading_s is not None:
+        if not (math.isfinite(spreading_s) and spreading_s > 0.0):
+            raise ValueError('spreading_s must be positive')
+        grid = np.linspace(-math.pi, math.pi, 4001)
+        cdf = np.concatenate([[0.0], np.cumsum(0.5 * (spreading_cos2s(grid[1:], spreading_s)
+                                                      + spreading_cos2s(grid[:-1],
+                                                                        spreading_s))
+                                               * np.diff(grid))])
+        cdf /= cdf[-1]
+        directions = heading_rad + np.interp(rng.random(n_components), cdf, grid)
+        meta.update(spreading='cos-2s (Longuet-Higgins et al. 1963), single summation',
+                    spreading_s=float(spreading_s))
+    return IrregularWave(amps, omegas, phases, heading_rad, depth=depth, g=g, metadata=meta,
+                         directions_rad=directions)
 
 
 def encounter_frequency(omega, speed, relative_heading, depth=math.inf, g=G_STANDARD):

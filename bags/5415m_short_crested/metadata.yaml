@@ -1,0 +1,85 @@
+rosbag2_bagfile_information:
+  compression_format: ''
+  compression_mode: ''
+  custom_data:
+    case: 5415m
+    mean_encounter_period_s: '16.549841564138298'
+    noise: none
+    seed: '5417'
+    ship_dmd_forecast.metadata: '{"bag": "5415m_short_crested", "case": "5415m", "child_frame_id":
+      "base_link", "description": "5415M course keeping in a short-crested sea (cos-2s
+      spreading, s = 10), clean", "duration_s": 3600.0, "format": "ship_dmd_forecast.bag/1",
+      "frame_id": "carriage", "interpolation": "record samples where stamps fall on
+      them, else cubic spline (motions, propeller) and linear (rudder); yaw unwrapped
+      first", "noise": null, "noise_seed": null, "precision": "float32", "quaternion":
+      "REP 103 z-y-x Euler angles, yaw wrapped to (-pi, pi]", "record_step_s": 0.05,
+      "run": {"case": "5415m", "dmd_step_s": 0.5171825488793218, "mean_encounter_period_s":
+      16.549841564138298, "nominal_speed_m_s": 12.31454726207992, "samples_per_wave":
+      32, "sea_state": {"gamma": 3.3, "heading_deg": 300.0, "hs_m": 7.0, "n_wave_components":
+      320, "tp_s": 9.2}, "seed": 5417, "simulator_version": "2.0"}, "simulation":
+      {"autopilot_kd_s": 3.0, "autopilot_kp": 2.0, "bm_m": 5.764870277413694, "carriage_origin_m":
+      [-38.57234922043554, -4.639476621984921], "carriage_velocity_m_s": [12.224798032716574,
+      -0.16042241521181022], "case": "5415m", "crests": "short (cos-2s)", "cwp": 0.7598849752013234,
+      "displacement_m3": 8437.930948390473, "dt_s": 0.05, "duration_s": 3600.0, "final_surge_sway_m":
+      [-11.46171003748168, -10.395705411834228], "finite": true, "froude": 0.33, "gamma":
+      3.3, "gm_m": 1.9500000000001219, "heading_deg": 300.0, "hs_m": 7.0, "hydrodynamics":
+      "zero-speed linear BEM table (capytaine 3.0.0, 1584 hull + 636 lid panels);
+      excitation at w, radiation at |w_e|", "kb_m": 3.7343297225864287, "kg_m": 7.549200000000001,
+      "km_m": 9.499200000000123, "kxx_m": 7.052199999999999, "linear_only": false,
+      "linear_prediction_std": {"heave_m": 0.8591127431374662, "pitch_deg": 1.0638484470906633,
+      "roll_b_linear_N_m_s": 61105372.11218776, "roll_deg": 9.216170098088893, "roll_rate_deg_s":
+      4.707709482616933}, "lpp_m": 142.0, "max_abs_roll_deg": 24.516337222739566,
+      "max_abs_rudder_deg": 30.90754669148808, "max_abs_yaw_deg": 13.363289236601815,
+      "mean_encounter_period_s": 16.549841564138298, "mean_speed_m_s": 12.222203273264494,
+      "model": "BEM heave/pitch (frequency domain), coupled sway-roll-yaw with nonlinear
+      roll (GZ, Ikeda damping), Clarke 1983 manoeuvring damping, PD autopilot", "n_wave_components":
+      320, "nominal_speed_m_s": 12.31454726207992, "particulars_source": "SIMMAN 2014
+      5415M; KG of DTMB 5512 (Tokyo 2015)", "roll_added_inertia_ratio": 0.12990151126870292,
+      "roll_damping_B1_N_m_s": 40130745.6636483, "roll_damping_B2_N_m_s2": 179901048.96309242,
+      "roll_equivalent_damping_ratio_at_15deg": 0.10038389148092841, "roll_exceeds_45_deg":
+      false, "roll_natural_frequency_rad_s": 0.5833547363717967, "rudder_limit_deg":
+      35.0, "rudder_rate_limit_deg_s": 9.0, "seed": 5417, "simulator_version": "2.0",
+      "spreading_s": 10.0, "tp_s": 9.2, "wave_heading_convention": "direction of travel,
+      CCW from course, 0 = following", "wave_hs_components_m": 7.000000000000001,
+      "yaw_std_deg": 3.3191564399987215}, "stamp_epoch_ns": 0, "stamps": "header stamp
+      = bag receive time = simulated time [ns] + stamp_epoch_ns", "topics": {"odometry":
+      {"fields": ["x", "y", "z", "qx", "qy", "qz", "qw", "u", "v", "w", "p", "q",
+      "r"], "message_count": 72001, "offset_s": 0.0, "rate_hz": 20.0, "topic": "/ship/odometry",
+      "type": "nav_msgs/msg/Odometry"}, "rudder": {"fields": ["rudder"], "message_count":
+      36000, "offset_s": 0.013, "rate_hz": 10.0, "topic": "/ship/rudder", "type":
+      "sensor_msgs/msg/JointState"}}}'
+    simulator_version: '2.0'
+  duration:
+    nanoseconds: 3600000000000
+  files:
+  - duration:
+      nanoseconds: 3600000000000
+    message_count: 108001
+    path: 5415m_short_crested.mcap
+    starting_time:
+      nanoseconds_since_epoch: 0
+  message_count: 108001
+  relative_file_paths:
+  - 5415m_short_crested.mcap
+  ros_distro: rosbags
+  starting_time:
+    nanoseconds_since_epoch: 0
+  storage_identifier: mcap
+  topics_with_message_count:
+  - message_count: 72001
+    topic_metadata:
+      name: /ship/odometry
+      offered_qos_profiles: []
+      serialization_format: cdr
+      type: nav_msgs/msg/Odometry
+      type_description_hash: 
+        RIHS01_3cc97dc7fb7502f8714462c526d369e35b603cfc34d946e3f2eda2766dfec6e0
+  - message_count: 36000
+    topic_metadata:
+      name: /ship/rudder
+      offered_qos_profiles: []
+      serialization_format: cdr
+      type: sensor_msgs/msg/JointState
+      type_description_hash: 
+        RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e
+  version: 9

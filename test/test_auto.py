@@ -1,0 +1,219 @@
+# Copyright 2026 ship_dmd_forecast contributors
+# SPDX-License-Identifier: Apache-2.0
+"""AutoForecaster: known AR processes, interval coverage, no look-ahead, validation."""
+import numpy as np
+import pytest
+
+from ship_dmd_forecast.auto import AutoForecaster
+
+DT = 0.5
+SPW = 16
+
+
+def ar2(length, seed, channels=2, a1=1.6, a2=-0.8):
+    """Independent Gaussian AR(2) channels (length, channels) with unit innovations."""
+    rng = np.random.default_rng(seed)
+    x = np.zeros((length + 300, channels))
+    noise = rng.standard_normal(x.shape)
+    for k in range(2, x.shape[0]):
+        x[k] = a1 * x[k - 1] + a2 * x[k - 2] + noise[k]
+    return x[300:]
+
+
+def psi_weights(steps, a1=1.6, a2=-0.8):
+    """MA(infinity) weights of the AR(2): the h-step error variance is the cumsum of psi^2."""
+    psi = np.zeros(steps)
+    psi[0] = 1.0
+    for j in range(1, steps):
+        psi[j] = a1 * psi[j - 1] + (a2 * psi[j - 2] if j > 1 else 0.0)
+    return psi
+
+
+def test_shapes_bounds_choice_and_determinism():
+    x = ar2(1200, seed=21)
+    model = AutoForecaster(samples_per_wave=SPW, now=2)
+    y = model.fit(x, DT).forecast(2 * SPW)
+    lo, hi = model.interval(2 * SPW, level=0.8)
+    assert y.shape == lo.shape == hi.shape == (2 * SPW, 2)
+    assert np.all(lo <= y) and np.all(y <= hi)
+    assert len(model.choice) == 2 and all(isinstance(c, str) for c in model.choice)
+    again = AutoForecaster(samples_per_wave=SPW, now=2).fit(x, DT)
+    np.testing.assert_array_equal(again.forecast(2 * SPW), y)
+    np.testing.assert_array_equal(again.interval(2 * SPW, level=0.8)[1], hi)
+    wide = model.interval(5, level=0.95)
+    assert np.all(wide[1] >= hi[:5]) and np.all(wide[0] <= lo[:5])
+    assert model.modes(1).frequency.ndim == 1
+
+
+def test_optimal_predictor_and_gaussian_interval_width():
+    x = ar2(6000, seed=22, channels=1)
+    model = AutoForecaster(samples_per_wave=SPW, now=1).fit(x, DT)
+    steps = np.arange(1, SPW + 1)
+    # optimal h-step predictor of the AR(2) from the last two samples
+    state = np.array([x[-1, 0], x[-2, 0]])
+    optimal = []
+    for _ in steps:
+        state = np.array([1.6 * state[0] - 0.8 * state[1], state[0]])
+        optimal.append(state[0])
+    sigma_h = np.sqrt(np.cumsum(psi_weights(SPW) ** 2))
+    np.testing.assert_allclose(model.forecast(SPW)[:, 0], optimal, atol=0.1 * sigma_h[-1])
+    lo, hi = model.interval(SPW, level=0.9)
+    half = (hi - lo)[:, 0] / 2
+    # ~80 backtests per lead: the conformal quantile has a relative error of about 15 %
+    np.testing.assert_allclose(half, 1.645 * sigma_h, rtol=0.3)
+    assert model.modes(1).eigenvalue.size >= 1
+
+
+def test_interval_coverage_near_nominal_over_independent_replications():
+    level, replications = 0.9, 120
+    inside = []
+    for seed in range(100, 100 + replications):
+        series = ar2(700 + 2 * SPW, seed=seed)
+        history, future = series[:700], series[700:]
+        model = AutoForecaster(samples_per_wave=SPW, now=2).fit(history, DT)
+        lo, hi = model.interval(2 * SPW, level=level)
+        inside.append(((future >= lo) & (future <= hi))[[0, SPW - 1, 2 * SPW - 1]])
+    inside = np.array(inside, dtype=float)          # (replications, 3 leads, 2 channels)
+    # per lead and channel one independent Bernoulli per replication; the mean over the
+    # 6 columns has a standard error of at most sqrt(0.09 / 120) = 0.027 (less: averaged)
+    assert abs(inside.mean() - level) < 3 * np.sqrt(level * (1 - level) / replications)
+    assert np.all(np.abs(inside.mean(axis=0) - level) < 0.12)
+
+
+def test_backtest_fits_do_not_look_ahead():
+    x = ar2(1000, seed=23)
+    model = AutoForecaster(samples_per_wave=SPW, now=2)
+    origins = model._backtest_origins(x.shape[0])
+    j = len(origins) // 2
+    origin = origins[j]
+    perturbed = x.copy()
+    perturbed[origin:] += 100.0 * np.random.default_rng(0).standard_normal(
+        perturbed[origin:].shape)
+    a = [c[j] for c in model._fit_candidates(x, origins)]
+    b = [c[j] for c in model._fit_candidates(perturbed, origins)]
+    for before, after in zip(a, b):
+        np.testing.assert_array_equal(before, after)
+    # and that backtest model is the final model of a fit on the data up to the origin
+    alone = AutoForecaster(samples_per_wave=SPW, now=2).fit(x[:origin], DT)
+    for final, backtest in zip(alone._state['coefficients'], a):
+        np.testing.assert_allclose(final, backtest, rtol=1e-7, atol=1e-9)
+    assert not np.allclose(model._fit_candidates(perturbed, origins)[0][0], a[0])
+
+
+def test_conservative_selection_on_white_noise():
+    rng = np.random.default_rng(24)
+    x = rng.standard_normal((1200, 2))              # white noise: nothing has skill
+    model = AutoForecaster(samples_per_wave=SPW, now=2).fit(x, DT)
+    wave, variable = np.indices(model.selected.shape)
+    kept = np.log(model.backtest_error[model.selected, wave, variable])
+    # the incumbent stays unless another wins by the margin; nothing loses by more
+    bound = np.log(model.backtest_error[-1]) + model.margin * model.standard_error[-1]
+    assert np.all(kept <= bound + 1e-12)
+    # on white noise no model has skill: the forecast is close to the mean, within the
+    # sampling error of a least-squares predictor (about sqrt(unknowns / pairs) = 0.2)
+    assert np.sqrt(np.mean(model.forecast(2 * SPW) ** 2)) < 0.3
+    greedy = AutoForecaster(samples_per_wave=SPW, now=2, margin=0.0).fit(x, DT)
+    best = np.min(greedy.backtest_error, axis=0)
+    np.testing.assert_allclose(greedy.backtest_error[greedy.selected, wave, variable], best)
+
+
+def test_validation():
+    x = ar2(1200, seed=25)
+    model = AutoForecaster(samples_per_wave=SPW, now=2)
+    with pytest.raises(ValueError, match='fit'):
+        model.forecast(3)
+    with pytest.raises(ValueError, match='needs at least'):
+        model.fit(x[:model.minimum_samples - 1], DT)
+    model.fit(x, DT)
+    with pytest.raises(ValueError, match='exceeds'):
+        model.forecast(2 * SPW + 1)
+    with pytest.raises(ValueError, match='level'):
+        model.interval(3, level=1.5)
+    with pytest.raises(ValueError, match='wave'):
+        model.modes(3)
+    with pytest.raises(ValueError, match='NaN'):
+        model.fit(np.full_like(x, np.nan), DT)
+    with pytest.raises(ValueError, match='candidates'):
+        AutoForecaster(candidates=[])
+    with pytest.raises(ValueError, match='margin'):
+        AutoForecaster(margin=-1.0)
+
+
+def test_refit_keeps_the_calibration_and_matches_fit():
+    x = ar2(1300, seed=26)
+    model = AutoForecaster(samples_per_wave=SPW, now=2).fit(x[:1200], DT)
+    y = model.forecast(2 * SPW)
+    lo, hi = model.interval(2 * SPW)
+    selected, scale = model.selected.copy(), model._scale.copy()
+    # on the same history the refit reproduces the fit's forecast and interval
+    model.refit(x[:1200], DT)
+    np.testing.assert_allclose(model.forecast(2 * SPW), y, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(model.interval(2 * SPW)[1], hi, rtol=1e-9, atol=1e-9)
+    # one more wave: the selection and calibration stay, the forecast moves on and equals
+    # the chosen models fitted afresh (here: the incumbent VAR on every variable)
+    model.refit(x[SPW:1200 + SPW], DT)
+    np.testing.assert_array_equal(model.selected, selected)
+    np.testing.assert_array_equal(model._scale, scale)
+    moved = model.forecast(2 * SPW)
+    assert not np.allclose(moved, y)
+    new_lo, new_hi = model.interval(2 * SPW)
+    np.testing.assert_allclose(new_hi - moved, hi - y, rtol=1e-9, atol=1e-12)
+    fresh = AutoForecaster(samples_per_wave=SPW, now=2).fit(x[SPW:1200 + SPW], DT)
+    if np.array_equal(fresh.selected, selected):
+        np.testing.assert_allclose(moved, fresh.forecast(2 * SPW), rtol=1e-8, atol=1e-8)
+    with pytest.raises(ValueError, match='variables'):
+        model.refit(x[:1200, :1], DT)
+    with pytest.raises(ValueError, match='fit'):
+        AutoForecaster(samples_per_wave=SPW, now=2).refit(x, DT)
+
+
+@pytest.mark.parametrize('now', [1, 2, 4])
+def test_every_history_length_from_the_minimum_fits(now):
+    """Short histories, where a windowed candidate trains on all it knows, fit and forecast."""
+    f = AutoForecaster(samples_per_wave=32, now=now)
+    rng = np.random.default_rng(now)
+    for length in range(f.minimum_samples, f.minimum_samples + 160, 16):
+        f.fit(rng.standard_normal((length, 3)), 0.1)
+        y = f.forecast(now * 32)
+        lo, hi = f.interval(now * 32)
+        assert np.all(np.isfinite(y))
+        assert np.all(lo <= y) and np.all(y <= hi)
+
+
+def test_nested_candidates_share_one_factorisation_and_match_least_squares():
+    """The one-wave VAR solved from the long VAR's Cholesky factor is its own LU solution."""
+    from ship_dmd_forecast.baselines import VAR
+    x = ar2(900, seed=27, channels=3)
+    model = AutoForecaster(samples_per_wave=SPW, now=1)
+    assert model._hosts[0] == model._hosts[1] == 1          # lags 0..16 nest in 0..24 (x2)
+    model.fit(x, DT)
+    for c, candidate in enumerate(model.candidates[:2]):
+        # the final model trains on every pair after the auto model's lag history
+        reference = VAR(nts=candidate.nts, lag_stride=candidate.stride(SPW), ridge=1e-6)
+        reference.fit(x[model.history - int(model._lags[c][-1]):], DT)
+        np.testing.assert_allclose(model._state['coefficients'][c], reference._solution[0],
+                                   rtol=1e-6, atol=1e-9)
+
+
+def test_combination_weights_are_convex_and_smooth_in_the_lead():
+    x = ar2(1200, seed=28)
+    model = AutoForecaster(samples_per_wave=SPW, now=2).fit(x, DT)
+    weights = model.weights
+    assert weights.shape == (2, 2 * SPW, 2)
+    assert np.all(weights >= 0)
+    np.testing.assert_allclose(weights.sum(axis=0), 1.0)
+    # pooled over leads: no step at the wave boundary larger than elsewhere
+    steps = np.abs(np.diff(weights, axis=1))
+    assert steps[:, SPW - 1].max() <= steps.max() + 1e-12
+    # where the combination is used, the forecast is the weighted sum of its members'
+    from ship_dmd_forecast.baselines import recursive_forecast
+    members = [recursive_forecast(x[None, -int(lags[-1]) - 1:], coefficients[None], lags,
+                                  2 * SPW)[0]
+               for coefficients, lags in zip(model._state['coefficients'][:2], model._lags)]
+    combined = weights[0] * members[0] + weights[1] * members[1]
+    used = np.repeat(model.selected == len(model.candidates) + 1, SPW, axis=0)
+    assert used.any()
+    np.testing.assert_allclose(model.forecast(2 * SPW)[used], combined[used], rtol=1e-9,
+                               atol=1e-9)
+    with pytest.raises(ValueError, match='combine'):
+        AutoForecaster(combine=5)
