@@ -92,6 +92,14 @@ Decisions and their reasons:
   0.651/0.682, but seed 6 clean 0.775 against 0.717. The effective number of origins is
   small (about 28 overlapping ones for wave 4) and the Newey-West error underestimates the
   uncertainty, hence 3.
+* **Never worse than the naive forecast in plain mean square error.** The log loss that
+  ranks the models discounts the origins where a model runs away; on a short history (a
+  25-lag VAR of 7 variables has 175 regressors, 8 waves give 256 rows) that is most of them.
+  A model whose arithmetic backtest mean square error at a wave exceeds the naive
+  forecast's is therefore not used there: the naive forecast is (``test_auto.py``: on 9
+  waves of weakly predictable AR(1) data the median ratio to the window mean's error is 1.15
+  without this rule and below 1.1 with it; the ``make demo`` live skill over its first
+  minutes no longer runs away).
 * **Optional shrinkage** (``shrink=True``): ``naive + alpha (f - naive)`` with ``alpha`` the
   least-squares factor over the backtests per lead (pooled within +-4/32 of a wave) and
   variable, clipped to [0, 1] (forecast combination, Bates & Granger 1969). Off by
@@ -660,7 +668,14 @@ class AutoForecaster:
                                                 bandwidth))
             better = mean + np.where(error > 0, self.margin * error, 0.0) < mean[top]
             better[top] = True
-            self.selected[wave] = np.argmin(np.where(better, mean, np.inf), axis=0)
+            chosen = np.argmin(np.where(better, mean, np.inf), axis=0)
+            # never worse than the naive forecast in plain mean square error: the log loss
+            # that ranks the models discounts runaway origins, which a short history makes
+            # common (a 25-lag VAR on 8 waves); such a model is not used at that wave
+            plain = per_origin.mean(axis=1)                                   # (M, n)
+            naive = len(self.candidates)
+            runaway = plain[chosen, np.arange(n)] > plain[naive]
+            self.selected[wave] = np.where(runaway, naive, chosen)
             self.backtest_error[:, wave] = np.exp(mean)
             self.standard_error[:, wave] = error
 

@@ -217,3 +217,25 @@ def test_combination_weights_are_convex_and_smooth_in_the_lead():
                                atol=1e-9)
     with pytest.raises(ValueError, match='combine'):
         AutoForecaster(combine=5)
+
+
+def test_short_history_is_never_worse_than_the_window_mean():
+    """On 9 waves of 7 noisy channels the long VARs overfit; the guard keeps the window mean."""
+    spw, now = 32, 4
+    rng = np.random.default_rng(11)
+    ratios = []
+    for _ in range(12):
+        f = AutoForecaster(samples_per_wave=spw, now=now)
+        length = f.minimum_samples + spw
+        # a weakly predictable AR(1) per channel: little for a 175-regressor VAR to learn
+        x = np.zeros((length + now * spw, 7))
+        for k in range(1, len(x)):
+            x[k] = 0.3 * x[k - 1] + rng.standard_normal(7)
+        history, future = x[:length], x[length:]
+        y = f.fit(history, 0.1).forecast(now * spw)
+        mean = history.mean(axis=0)
+        ratios.append(np.mean((y - future) ** 2) / np.mean((mean - future) ** 2))
+    # the mean square error of the window mean itself over a horizon of this length varies
+    # by about 10 % between replications; allow that, not a runaway model
+    assert np.median(ratios) < 1.1, ratios
+    assert max(ratios) < 1.5, ratios
