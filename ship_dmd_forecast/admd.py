@@ -20,7 +20,8 @@ time-series forecasting of ships operating in waves" (sections 2 and 4):
 Decisions, documented here because the paper leaves them open:
 
 * Standardisation uses the ``m`` training samples (the history rows are scaled with the
-  same mean and deviation). A channel whose deviation is zero (or below 1e-12 of its mean)
+  same mean and deviation). A channel whose deviation is zero (or below 1e-12 of its mean:
+  the package's one rule, :func:`ship_dmd_forecast.metrics.is_constant`)
   keeps scale 1: after centring it is identically zero, its rows of ``A`` are zero, and its
   forecast is the constant it had.
 * Derivative rows are computed from the standardised variables and then divided by their
@@ -162,9 +163,8 @@ import scipy.linalg
 from scipy.linalg import lapack
 
 from .augmentation import augment, check_orders, history_length, lagged_windows
+from .metrics import is_constant
 
-#: Relative deviation below which a channel counts as constant.
-CONSTANT_CHANNEL_TOLERANCE = 1e-12
 #: Windows per batch chunk in :func:`forecast_windows` (bounds the memory of stacked SVDs).
 BATCH_CHUNK = 256
 #: Smallest 1-norm estimate of ``1 / cond(X X^T)`` at which the normal equations replace the QR
@@ -365,11 +365,6 @@ def _validated(snapshots, dt, history, batch):
     return x
 
 
-def _is_constant(mean, scale):
-    """Where a channel of training mean ``mean`` and deviation ``scale`` counts as constant."""
-    return (scale <= CONSTANT_CHANNEL_TOLERANCE * np.abs(mean)) | (scale == 0)
-
-
 def constant_channels(training):
     """
     Return which channels ADMD treats as constant (kept at scale 1, forecast as constant).
@@ -386,7 +381,7 @@ def constant_channels(training):
 
     """
     x = np.asarray(training, dtype=float)
-    return _is_constant(x.mean(axis=-2), x.std(axis=-2))
+    return is_constant(x.mean(axis=-2), x.std(axis=-2))
 
 
 def _standardise(x, history, standardize=True):
@@ -397,7 +392,7 @@ def _standardise(x, history, standardize=True):
     mean = x[:, history:].mean(axis=1, keepdims=True)
     centred = x - mean
     scale = np.sqrt(np.mean(centred[:, history:] ** 2, axis=1, keepdims=True))
-    scale = np.where(_is_constant(mean, scale), 1.0, scale)
+    scale = np.where(is_constant(mean, scale), 1.0, scale)
     return centred / scale, mean, scale
 
 
@@ -892,7 +887,7 @@ def _fit_window(x, dt, options):
         mean = x[history:].mean(axis=0)
         centred = x - mean
         scale = np.sqrt(np.mean(centred[history:] ** 2, axis=0))
-        scale = np.where(_is_constant(mean, scale), 1.0, scale)
+        scale = np.where(is_constant(mean, scale), 1.0, scale)
         xs = centred / scale
     else:
         mean, scale, xs = np.zeros(n), np.ones(n), x
