@@ -92,14 +92,17 @@ Decisions and their reasons:
   0.651/0.682, but seed 6 clean 0.775 against 0.717. The effective number of origins is
   small (about 28 overlapping ones for wave 4) and the Newey-West error underestimates the
   uncertainty, hence 3.
-* **Never worse than the naive forecast in plain mean square error.** The log loss that
-  ranks the models discounts the origins where a model runs away; on a short history (a
-  25-lag VAR of 7 variables has 175 regressors, 8 waves give 256 rows) that is most of them.
-  A model whose arithmetic backtest mean square error at a wave exceeds the naive
-  forecast's is therefore not used there: the naive forecast is (``test_auto.py``: on 9
-  waves of weakly predictable AR(1) data the median ratio to the window mean's error is 1.15
-  without this rule and below 1.1 with it; the ``make demo`` live skill over its first
-  minutes no longer runs away).
+* **Ill-posed fits must beat the naive forecast in plain mean square error.** The log loss
+  that ranks the models discounts the origins where a model runs away, which is right for a
+  well-posed fit, where they are rare. With fewer than :data:`OVERFIT_RATIO` training rows
+  per regressor (a 25-lag VAR of 7 variables has 176 regressors; 8 waves give 256 rows) they
+  are common, so such a model is used at a wave only if its arithmetic backtest mean square
+  error is below the naive forecast's. On 64 waves no default candidate is ill-posed and
+  nothing changes. Measured: on 9 waves of weakly predictable AR(1) data the median ratio of
+  auto's error to the window mean's is 1.15 without this rule and below 1.1 with it
+  (``test_auto.py``); applying the plain-error rule to every fit instead made clean 5415M at
+  NOW 4 worse than the VAR (0.887 against 0.852, 1001 windows of the study), because a
+  long-memory model's mean error is dominated by a few windows where its median is better.
 * **Optional shrinkage** (``shrink=True``): ``naive + alpha (f - naive)`` with ``alpha`` the
   least-squares factor over the backtests per lead (pooled within +-4/32 of a wave) and
   variable, clipped to [0, 1] (forecast combination, Bates & Granger 1969). Off by
@@ -162,6 +165,11 @@ from .baselines import penalised_normal_equations
 
 #: Leads pooled on either side, in 32nds of a wave, for shrinkage.
 POOL_LEADS = 4
+#: Training rows per regressor below which a least-squares fit counts as ill-posed: its
+#: expected out-of-sample mean square error exceeds the noise by ``p / (m - p - 1)``, more
+#: than half at fewer than 3 rows per regressor (e.g. Hastie, Tibshirani & Friedman 2009,
+#: sec. 7.3).
+OVERFIT_RATIO = 3.0
 #: Fewest waves of training at the first backtest origin.
 MIN_TRAINING_WAVES = 2
 #: Default selection margin: another candidate replaces the incumbent (the combination)
@@ -653,6 +661,7 @@ class AutoForecaster:
         self.backtest_error = np.zeros((count, self.now, n))
         self.standard_error = np.zeros((count, self.now, n))
         self.selected = np.zeros((self.now, n), dtype=int)
+        ill_posed = self._ill_posed(length, n, count)
         for wave in range(self.now):
             inside = origins + (wave + 1) * spw <= length                     # whole wave seen
             per_origin = squares[:, inside, wave]                             # (C+1, J', n)
@@ -669,15 +678,25 @@ class AutoForecaster:
             better = mean + np.where(error > 0, self.margin * error, 0.0) < mean[top]
             better[top] = True
             chosen = np.argmin(np.where(better, mean, np.inf), axis=0)
-            # never worse than the naive forecast in plain mean square error: the log loss
-            # that ranks the models discounts runaway origins, which a short history makes
-            # common (a 25-lag VAR on 8 waves); such a model is not used at that wave
+            # an ill-posed model (fewer than OVERFIT_RATIO training rows per regressor) must
+            # also beat the naive forecast in plain mean square error: the log loss discounts
+            # the runaway origins that such a fit makes common
             plain = per_origin.mean(axis=1)                                   # (M, n)
             naive = len(self.candidates)
-            runaway = plain[chosen, np.arange(n)] > plain[naive]
+            runaway = (plain[chosen, np.arange(n)] > plain[naive]) & ill_posed[chosen]
             self.selected[wave] = np.where(runaway, naive, chosen)
             self.backtest_error[:, wave] = np.exp(mean)
             self.standard_error[:, wave] = error
+
+    def _ill_posed(self, length, n, count):
+        """Return per row of the backtest errors whether its final fit has too few rows."""
+        pairs = length - 1 - self.history
+        ratio = [min(pairs, window or pairs) / (1.0 + n * len(lags))
+                 for lags, window in zip(self._lags, self._windows)]
+        rows = ratio + [np.inf]                                         # the naive forecast
+        if count > len(rows):                                           # the combination
+            rows.append(min(ratio[:self.combine]))
+        return np.array(rows) < OVERFIT_RATIO
 
     def _calibrate(self, residuals, valid, origins, length):
         """Store per-lead scales and sorted normalised conformal scores per horizon wave."""
