@@ -23,4 +23,6 @@ forecaster:
     max_gap_s: 2.0
     stale_timeout_s: 2.0
     input_qos: 'sensor_data'
-    qos_depth: 50
+    # room for the auto method's full backtest and modal table (about 0.5 s for KCS) at
+    # 10x the nominal input rate (bench/bench_load.py)
+    qos_depth: 1000
