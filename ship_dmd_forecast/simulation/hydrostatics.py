@@ -95,18 +95,23 @@ def _section_exponent(sigma):
                   xtol=1e-12)
 
 
-def _form(nw, n_stations=N_STATIONS):
-    """Sections and integrals of the hull with waterline exponent ``nw``."""
-    cp = CB / CM
-    na = cp / (1.0 - cp)
-    x = np.linspace(-0.5 * LPP, 0.5 * LPP, n_stations)
+def _sections(x, nw, na):
+    """Section area [m^2], waterline breadth [m], area coefficient, Lame exponent at ``x`` [m]."""
     s = np.abs(2.0 * x / LPP)
     area = CM * BWL * DRAUGHT * (1.0 - s ** na)
     breadth = BWL * (1.0 - s ** nw)
     with np.errstate(invalid='ignore', divide='ignore'):
         sigma = np.where(breadth > 1e-9, area / (np.maximum(breadth, 1e-12) * DRAUGHT),
                          CM * na / nw)
-    p = np.array([_section_exponent(v) for v in sigma])
+    return area, breadth, sigma, np.array([_section_exponent(v) for v in sigma])
+
+
+def _form(nw, n_stations=N_STATIONS):
+    """Sections and integrals of the hull with waterline exponent ``nw``."""
+    cp = CB / CM
+    na = cp / (1.0 - cp)
+    x = np.linspace(-0.5 * LPP, 0.5 * LPP, n_stations)
+    area, breadth, sigma, p = _sections(x, nw, na)
     # Section centroid depth below the waterline: int y(z) z dz / int y(z) dz on the Lame
     # curve y = (b/2)(1 - (z/T)^p)^(1/p), by Gauss-Legendre quadrature in z/T.
     zeta, wq = np.polynomial.legendre.leggauss(_N_GAUSS)
@@ -196,13 +201,7 @@ def panel_mesh(n_length=56, n_girth=9):
     h = hull()
     nw, na = h['nw'], h['na']
     x = np.linspace(-0.5 * LPP, 0.5 * LPP, n_length + 1)
-    s = np.abs(2.0 * x / LPP)
-    area = CM * BWL * DRAUGHT * (1.0 - s ** na)
-    breadth = BWL * (1.0 - s ** nw)
-    with np.errstate(invalid='ignore', divide='ignore'):
-        sigma = np.where(breadth > 1e-9, area / (np.maximum(breadth, 1e-12) * DRAUGHT),
-                         CM * na / nw)
-    p = np.array([_section_exponent(v) for v in sigma])
+    area, breadth, _, p = _sections(x, nw, na)
     t = np.linspace(0.0, 0.5 * math.pi, n_girth + 1)
     c = np.clip(np.cos(t), 0.0, 1.0)
     sn = np.clip(np.sin(t), 0.0, 1.0)
