@@ -130,12 +130,17 @@ def _bag_dir(path):
     return path
 
 
+def _storage(directory):
+    """Return (the bag's MCAP file, whether it must be recovered: cut, unfinished or alone)."""
+    _, mcap_path = storage_file(directory)
+    damaged = not (directory / 'metadata.yaml').is_file() or not mcap_is_complete(mcap_path)
+    return mcap_path, damaged
+
+
 def _damaged(directory):
     """Return the MCAP file to recover (cut, unfinished or without metadata), else None."""
-    _, mcap_path = storage_file(directory)
-    if not (directory / 'metadata.yaml').is_file():
-        return mcap_path
-    return None if mcap_is_complete(mcap_path) else mcap_path
+    mcap_path, damaged = _storage(directory)
+    return mcap_path if damaged else None
 
 
 def _bag_metadata(directory, verify, damaged=False):
@@ -438,16 +443,6 @@ def read_bag(path, required=REQUIRED_KINDS, topics=None, verify=True):
     return BagData(path=directory, topics=result, metadata=metadata, info=info)
 
 
-def _mcap_file(directory, information):
-    files = information.get('relative_file_paths') or []
-    if len(files) != 1 or not str(files[0]).endswith('.mcap'):
-        raise ValueError(f'bag {directory}: expected one .mcap storage file, got {files}')
-    mcap_path = directory / Path(files[0]).name
-    if not mcap_path.is_file():
-        raise ValueError(f'bag {directory}: storage file {mcap_path.name} is missing')
-    return mcap_path
-
-
 def _mcap_topics(directory, selected, required, rows, stamps, receive, frames):
     """Return the :class:`TopicData` by kind of messages decoded with ``mcap_ros2``."""
     result = {}
@@ -499,12 +494,11 @@ def read_bag_mcap(path, required=REQUIRED_KINDS, topics=None, verify=True):
     from mcap_ros2.decoder import DecoderFactory
 
     directory = _bag_dir(path)
-    damaged = _damaged(directory)
-    information, metadata = _bag_metadata(directory, verify, damaged is not None)
-    if damaged is not None:
-        return _read_recovered_mcap(directory, damaged, metadata, information, required,
+    mcap_path, damaged = _storage(directory)
+    information, metadata = _bag_metadata(directory, verify, damaged)
+    if damaged:
+        return _read_recovered_mcap(directory, mcap_path, metadata, information, required,
                                     topics)
-    mcap_path = _mcap_file(directory, information)
     try:
         with open(mcap_path, 'rb') as stream:
             reader = make_reader(stream, validate_crcs=True,
