@@ -99,9 +99,6 @@ _MESSAGE_TYPES = {'odometry': Odometry, 'rudder': JointState, 'propeller': Wrenc
 _ROS_TYPES = {int: ParameterType.PARAMETER_INTEGER, float: ParameterType.PARAMETER_DOUBLE,
               bool: ParameterType.PARAMETER_BOOL, str: ParameterType.PARAMETER_STRING,
               tuple: ParameterType.PARAMETER_STRING_ARRAY}
-#: Parameters only the node reads (the engine reads the rest).
-_NODE_ONLY = ('odometry_topic', 'rudder_topic', 'propeller_topic', 'input_qos', 'qos_depth',
-              'output_qos', 'diagnostics_period_s', 'executor', 'blas_threads', 'autostart')
 
 
 def descriptor(parameter):
@@ -246,8 +243,7 @@ class ForecasterNode(LifecycleNode):
     def _configure(self):
         config = self._config()
         try:
-            self.engine = ForecastEngine({k: v for k, v in config.items()
-                                          if k not in _NODE_ONLY})
+            self.engine = ForecastEngine(config)
             self.engine.warm_up()
         except ValueError as error:
             self.engine = None
@@ -337,13 +333,11 @@ class ForecasterNode(LifecycleNode):
         changes = {p.name: p.value for p in parameters if p.name in SCHEMA}
         if self.engine is None:
             return       # read again at the next configure
-        rebuilt = self.engine.reconfigure({k: v for k, v in changes.items()
-                                           if k not in _NODE_ONLY})
+        rebuilt = self.engine.reconfigure(changes)
         if 'grid' in rebuilt:
             self._restarts += 1
             self.get_logger().info(f'grid restarted after a change of {sorted(changes)}')
-        if self._inputs and ('grid' in rebuilt or any(
-                SCHEMA[name].restarts == 'inputs' for name in changes)):
+        if self._inputs and rebuilt & {'grid', 'inputs'}:
             self._subscribe()
 
     # -- inputs ----------------------------------------------------------------------------

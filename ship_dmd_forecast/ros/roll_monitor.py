@@ -27,6 +27,7 @@ import numpy as np
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from scipy.stats import norm
 from ship_dmd_forecast.executable import ros_session, run_main, spin
 from ship_dmd_forecast.messages import NS
 from trajectory_msgs.msg import JointTrajectory
@@ -84,7 +85,6 @@ def exceedance_probability(forecast, lower, upper, limit, level):
         Probability in [0, 1].
 
     """
-    from scipy.stats import norm
     forecast, lower, upper = (np.asarray(a, dtype=float) for a in (forecast, lower, upper))
     z = norm.ppf(0.5 + level / 2.0)
     sigma = np.maximum((upper - lower) / (2.0 * z), 1e-300)
