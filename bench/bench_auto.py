@@ -13,7 +13,8 @@ AutoForecaster and the fit time of the VAR baseline measured in the same run (on
 thread).
 
 Usage: ``python bench/bench_auto.py [--windows 40] [--seed 1] [--bags NAME ...]
-[--bag-root DIR]``.
+[--bag-root DIR]`` (default bags: the clean and noisy 5415M and the KCS turning circle; the
+short-crested 5415M, ``kcs_basin`` and ``kcs_irregular`` bags can be chosen too).
 """
 import argparse
 import os
@@ -35,7 +36,12 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 #: Bag, configuration and the paper's best fixed setup (NIW, NDE, NTS) for NOW = 4.
 BAGS = {'5415m_course_keeping': ('5415m', (8, 2, 2)),
         '5415m_course_keeping_noisy': ('5415m', (8, 2, 2)),
-        'kcs_turning_circle': ('kcs', (8, 4, 2))}
+        'kcs_turning_circle': ('kcs', (8, 4, 2)),
+        '5415m_short_crested': ('5415m', (8, 2, 2)),
+        'kcs_basin': ('kcs', (8, 4, 2)),
+        'kcs_irregular': ('kcs', (8, 4, 2))}
+#: Bags run without ``--bags``.
+DEFAULT_BAGS = ('5415m_course_keeping', '5415m_course_keeping_noisy', 'kcs_turning_circle')
 SAMPLES_PER_WAVE = 32
 HISTORY_WAVES = 64
 NOWS = (1, 2, 4)
@@ -159,7 +165,8 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
     parser.add_argument('--windows', type=int, default=40)
     parser.add_argument('--seed', type=int, default=1)
-    parser.add_argument('--bags', nargs='+', default=list(BAGS), choices=list(BAGS))
+    parser.add_argument('--bags', nargs='+', default=list(DEFAULT_BAGS), choices=list(BAGS),
+                        help='default: %(default)s; every committed bag can be chosen')
     parser.add_argument('--bag-root', default=None,
                         help='folder of the bags (default: the committed bags/), e.g. bags '
                         'written with python -m ship_dmd_forecast.bagio.make_bags --seed')

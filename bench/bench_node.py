@@ -6,17 +6,21 @@ Benchmark of the forecaster node: refit-to-publish latency and CPU share per exe
 For each executor (``single_threaded``, ``events``), in one run:
 
 1. Latency: the 5415M bag is replayed faster than real time into a forecaster process with
-   the paper's best 5415M setup (``config/5415m.yaml``). The node measures, for every refit,
+   the shipped ``config/5415m.yaml`` (``method: auto``). The node measures, for every refit,
    the wall time from the start of the callback of the message that completed the wave to
-   the return of the forecast and trajectory ``publish`` calls; its ``/diagnostics`` report
-   the median and p99 over the refits. Baseline in the same run: ADMD fit + forecast alone
-   on windows of the same bag, in this process (the node's overhead is the difference).
-2. CPU share at nominal rates: the 5415M bag (odometry 20 Hz, rudder 10 Hz) and the KCS bag
-   (odometry 100 Hz, propeller 50 Hz, with ``config/kcs.yaml``) are replayed at rate 1 and
-   the forecaster's user + system CPU time (``/proc/PID/stat``) is divided by the wall time.
+   the return of the forecast, band and trajectory ``publish`` calls; its ``/diagnostics``
+   report the median and p99 over the refits, and the same of the fit alone.
+2. Nominal rates, per bag (5415M: odometry 20 Hz, rudder 10 Hz; KCS: odometry 100 Hz,
+   propeller 50 Hz) and per method (``auto``, the shipped one, and ``paper`` as the
+   baseline in the same run): the first ``history_waves + 2`` encounter waves of the bag are
+   replayed fast so the history is full, then the bag goes on at rate 1 and the
+   forecaster's user + system CPU time (``/proc/PID/stat``) over ``--nominal-duration``
+   seconds is divided by the wall time. The refit-to-publish p99 and the median fit time
+   are read from the same process's last ``/diagnostics`` (over all its refits, fast
+   phase included); the target for ``auto`` on KCS is p99 <= 3x the median fit.
 
 Run after ``make build`` inside scripts/isolated.sh (``make bench-node``). The figures depend
-on the load of the machine; the executors are compared under the same load.
+on the load of the machine; executors and methods are compared under the same load.
 """
 import argparse
 import os
@@ -29,7 +33,6 @@ import time
 
 from ament_index_python.packages import get_package_prefix, get_package_share_directory
 from diagnostic_msgs.msg import DiagnosticArray
-import numpy as np
 import rclpy
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -81,11 +84,11 @@ class Probe:
             rclpy.spin_once(self.node, timeout_sec=0.05)
 
 
-def start_forecaster(params, executor, log):
-    """Start a forecaster process with a parameter file and an executor."""
+def start_forecaster(params, executor, log, extra=()):
+    """Start a forecaster process with a parameter file, an executor and extra arguments."""
     command = [executable('forecaster'), '--ros-args', '--params-file', config(params),
                '-p', f'executor:={executor}', '-p', 'input_qos:=reliable',
-               '-p', 'qos_depth:=2000', '-p', 'diagnostics_period_s:=0.5']
+               '-p', 'qos_depth:=2000', '-p', 'diagnostics_period_s:=0.5', *extra]
     return subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT)
 
 
@@ -130,37 +133,32 @@ def latency_phase(probe, executor, args, logdir):
     }
 
 
-def cpu_phase(probe, executor, params, bag, topics, args, logdir):
-    """Replay a bag at rate 1; return the forecaster's CPU share of one core."""
-    with open(logdir / f'cpu_{executor}_{params}.log', 'w') as log:
-        node = start_forecaster(params, executor, log)
-        player = replay(bag, 1.0, 0.0, args.nominal_duration + 5.0, topics, log)
-        probe.spin_for(5.0)   # discovery, warm-up fit, first messages
+def read_params(name):
+    """Return the ``ros__parameters`` of the installed parameter file ``config/NAME``."""
+    import yaml
+    with open(config(name), encoding='utf-8') as stream:
+        return yaml.safe_load(stream)['forecaster']['ros__parameters']
+
+
+def nominal_phase(probe, executor, params, method, bag, topics, args, logdir):
+    """Fill the history fast, then replay at rate 1; return (CPU share, last status)."""
+    values = read_params(params)
+    warm_s = values['encounter_period'] * (values['history_waves'] + 2)
+    warm_rate = max(1.0, warm_s / args.warm_wall)
+    with open(logdir / f'nominal_{executor}_{params}_{method}.log', 'w') as log:
+        node = start_forecaster(params, executor, log, ['-p', f'method:={method}'])
+        player = replay(bag, warm_rate, 0.0, warm_s, topics, log)
+        probe.spin_while(player, warm_s / warm_rate + 60)
+        player = replay(bag, 1.0, warm_s, args.nominal_duration + 5.0, topics, log)
+        probe.spin_for(3.0)   # discovery of the second player
         wall0, cpu0 = time.monotonic(), cpu_seconds(node.pid)
         probe.spin_for(args.nominal_duration)
         wall1, cpu1 = time.monotonic(), cpu_seconds(node.pid)
+        probe.spin_for(1.0)
+        status = dict(probe.status or {})
         stop(player)
         stop(node)
-    return (cpu1 - cpu0) / (wall1 - wall0)
-
-
-def core_baseline(args):
-    """ADMD fit + forecast alone on windows of the same bag: (median, p99) [ms]."""
-    from ship_dmd_forecast.admd import ADMD
-    from ship_dmd_forecast.bagio.resample import resample_bag
-    from ship_dmd_forecast.ros.forecaster_node import limit_blas_threads
-    limit_blas_threads(1)
-    series = resample_bag(args.bag_5415m, VARIABLES_5415M, 32, max_gap_s=2.0)
-    length = 32 * 8 + 3
-    model = ADMD(nde=2, nts=2, stabilize=True)
-    times = []
-    for end in range(length, min(series.values.shape[0], length + 32 * 200), 32):
-        start = time.perf_counter()
-        model.fit(series.values[end - length:end], series.dt)
-        model.forecast(128)
-        times.append(time.perf_counter() - start)
-    times = np.array(times[1:]) * 1e3
-    return float(np.median(times)), float(np.percentile(times, 99)), len(times)
+    return (cpu1 - cpu0) / (wall1 - wall0), status
 
 
 def main(argv=None):
@@ -172,9 +170,12 @@ def main(argv=None):
     parser.add_argument('--fast-start', type=float, default=0.0)
     parser.add_argument('--fast-duration', type=float, default=1500.0,
                         help='bag seconds replayed fast (default 1500: about 80 refits)')
-    parser.add_argument('--nominal-duration', type=float, default=20.0,
-                        help='wall seconds of CPU measurement per bag and executor')
+    parser.add_argument('--warm-wall', type=float, default=30.0,
+                        help='wall seconds to fill the history before the nominal phase')
+    parser.add_argument('--nominal-duration', type=float, default=60.0,
+                        help='wall seconds of CPU measurement per bag, method and executor')
     parser.add_argument('--executors', nargs='+', default=['single_threaded', 'events'])
+    parser.add_argument('--methods', nargs='+', default=['auto', 'paper'])
     args = parser.parse_args(argv)
     if 'ROS_DOMAIN_ID' not in os.environ:
         print('bench_node: run it through scripts/isolated.sh (make bench-node)',
@@ -182,40 +183,54 @@ def main(argv=None):
         return 2
     logdir = Path(tempfile.mkdtemp(prefix='bench_node_'))
     started = time.monotonic()
-    baseline = core_baseline(args)
     rclpy.init()
     probe = Probe()
-    results = {}
+    latency, nominal = {}, []
+    bags = (('5415M', '5415m.yaml', args.bag_5415m, ['/ship/odometry', '/ship/rudder']),
+            ('KCS', 'kcs.yaml', args.bag_kcs, ['/ship/odometry', '/ship/propeller']))
     try:
         for executor in args.executors:
-            latency = latency_phase(probe, executor, args, logdir)
-            cpu_5415m = cpu_phase(probe, executor, '5415m.yaml', args.bag_5415m,
-                                  ['/ship/odometry', '/ship/rudder'], args, logdir)
-            cpu_kcs = cpu_phase(probe, executor, 'kcs.yaml', args.bag_kcs,
-                                ['/ship/odometry', '/ship/propeller'], args, logdir)
-            results[executor] = (latency, cpu_5415m, cpu_kcs)
+            latency[executor] = latency_phase(probe, executor, args, logdir)
+            for label, params, bag, topics in bags:
+                for method in args.methods:
+                    share, status = nominal_phase(probe, executor, params, method, bag,
+                                                  topics, args, logdir)
+                    nominal.append((executor, label, method, share, status))
     finally:
         probe.node.destroy_node()
         rclpy.try_shutdown()
     print(f'bench_node ({time.monotonic() - started:.0f} s, logs in {logdir})')
-    print(f'baseline, ADMD(2, 2) fit + 128-step forecast alone on {baseline[2]} 5415M '
-          f'windows: median {baseline[0]:.2f} ms, p99 {baseline[1]:.2f} ms')
-    print(f'5415M best setup, replay at {args.fast_rate:g}x of {args.fast_duration:g} s:')
-    header = (f"{'executor':16s} {'refits':>6s} {'refit->publish ms':>20s} {'fit ms':>14s}"
-              f" {'resets':>6s} {'CPU 5415M':>10s} {'CPU KCS':>8s}")
-    print(header)
-    for executor, (latency, cpu_5415m, cpu_kcs) in results.items():
-        total = '%s / %s' % latency['refit_to_publish_ms']
-        fit = '%s / %s' % latency['fit_ms']
-        print(f"{executor:16s} {latency['refits']:6d} {total:>20s} {fit:>14s} "
-              f"{latency['resets']:6d} {100 * cpu_5415m:9.1f}% {100 * cpu_kcs:7.1f}%")
-    print('(latency: median / p99 over the refits; CPU: share of one core at the nominal '
-          'rates of the bags, rate 1)')
-    if len(results) == 2:
-        (a, ra), (b, rb) = results.items()
-        for index, label in ((1, '5415M'), (2, 'KCS')):
-            if rb[index] > 0:
-                print(f'CPU ratio {a} / {b}, {label}: {ra[index] / rb[index]:.2f}')
+    print(f'5415M shipped config, replay at {args.fast_rate:g}x of {args.fast_duration:g} s:')
+    print(f"{'executor':16s} {'refits':>6s} {'refit->publish ms':>20s} {'fit ms':>14s}"
+          f" {'resets':>6s}")
+    for executor, row in latency.items():
+        total = '%s / %s' % row['refit_to_publish_ms']
+        fit = '%s / %s' % row['fit_ms']
+        print(f"{executor:16s} {row['refits']:6d} {total:>20s} {fit:>14s} {row['resets']:6d}")
+    print('(median / p99 over the refits)')
+    print(f'\nNominal rates (history filled first, then {args.nominal_duration:g} s at '
+          'rate 1):')
+    print(f"{'executor':16s} {'bag':5s} {'method':6s} {'CPU % core':>10s} {'refits':>6s} "
+          f"{'p99 refit->publish ms':>21s} {'median fit ms':>13s} {'p99 / fit':>9s} "
+          f"{'buffer':>6s}")
+    for executor, label, method, share, status in nominal:
+        p99 = status.get('refit_to_publish_ms_p99', 'n/a')
+        fit = status.get('fit_latency_ms_median', 'n/a')
+        try:
+            ratio = f'{float(p99) / float(fit):.2f}'
+        except ValueError:
+            ratio = 'n/a'
+        refits = status.get('forecasts_published', 'n/a')
+        fill = status.get('buffer_fill', 'n/a')
+        print(f'{executor:16s} {label:5s} {method:6s} {100 * share:10.1f} {refits:>6s} '
+              f'{p99:>21s} {fit:>13s} {ratio:>9s} {fill:>6s}')
+    for executor in args.executors:
+        shares = {(label, method): share for e, label, method, share, _ in nominal
+                  if e == executor}
+        for label in ('5415M', 'KCS'):
+            if {(label, 'auto'), (label, 'paper')} <= shares.keys():
+                print(f'{executor}, {label}: CPU auto / paper '
+                      f"{shares[(label, 'auto')] / shares[(label, 'paper')]:.2f}")
     return 0
 
 

@@ -134,6 +134,42 @@ Decisions and their reasons:
   origins per wave); not used. Overlapping
   backtests are not exchangeable in the strict sense; coverage is checked on held-out data
   in ``bench/bench_auto.py`` and on independent replications in ``test/test_auto.py``.
+* **Tried for NOW 4 coverage, not used: block-out scales** (h-block, Burman, Chow & Nolan
+  1994). A new forecast at lead ``h`` is scored against origins at least
+  ``d = ceil(h / stride)`` strides before it, while each calibration score was normalised
+  by all other origins, including neighbours whose trajectories overlap it; leaving out of
+  each score's scale the origins within ``d - 1`` strides (``d = 1``: the leave-one-out
+  rule, unchanged at wave 1) is the same gap without a tuned factor. Measured (40 windows
+  each of seeds 11-14, the committed bags; ``kcs_irregular`` seeds 11-13 only, NOW 4
+  0.877 -> 0.904): coverage at NOW 2/4 5415M 0.871/0.868 ->
+  0.877/0.889, noisy 0.878/0.873 -> 0.885/0.896, short-crested 0.902/0.901 ->
+  0.906/0.912, KCS turning circle 0.909/0.900 -> 0.915/0.914, but ``kcs_basin``
+  0.925/0.917 -> 0.932/0.938 (all four seeds 0.934-0.942 at NOW 4), above the 0.93
+  ceiling; forecasts unchanged. On bags of simulator seed 777 (window seeds 15 and 16,
+  40 windows each) the same at NOW 4: 5415M 0.871/0.856 -> 0.895/0.874, KCS turning
+  circle 0.889/0.858 -> 0.908/0.882, ``kcs_basin`` 0.924/0.914 -> 0.941/0.938. The basin
+  run over-covers already at wave 1 (0.925, where the rule is a no-op), so the band is not
+  too narrow everywhere in the same way, and a rule that only widens long leads cannot
+  serve both; not used. (Seed 0 was not run.)
+* **Tried for the noisy 5415M bag, not used.** Its sensor noise is white on the grid (lag-1
+  autocorrelation within +-0.02) and small: 4.3 % of the standard deviation on heave, 3.1 %
+  pitch, 2.7 % yaw, below 1 % elsewhere; scoring the clean signal against the noisy truth
+  gives a median NRMSE of only 0.026 at NOW 1. Yet auto's NOW 1 error rises from 0.353 to
+  0.393 (seeds 11-14, 160 windows), on every variable (surge 0.57 -> 0.62, sway 0.56 ->
+  0.67, heave 0.13 -> 0.17, roll 0.18 -> 0.20, pitch 0.18 -> 0.20, yaw 0.30 -> 0.35,
+  rudder 0.30 -> 0.34; roll's own noise is 0.4 %), so it is the information lost in the
+  noisy regressors of the other channels (a two-sample difference of pitch is 22 % noise),
+  not noise fitted in a few channels. The least-squares VAR is already the consistent
+  one-step predictor of the noisy series from its noisy past, so an errors-in-variables
+  correction (total least squares) targets the wrong quantity. Measured: ridge 1e-3 on
+  every candidate, NOW 1/2/4 noisy 0.449/0.585/0.815 against 0.393/0.581/0.815, clean
+  0.435/0.572/0.799 against 0.353/0.536/0.785 (same windows); the one-wave VAR at lag
+  stride 1 (33 lags, more samples near the origin to average the noise) in place of
+  stride 2: noisy seed 11 0.390 against 0.385 at NOW 1 at 4x the fit time (stopped there).
+  The grid interpolates the raw 20 Hz samples (heave noise 0.040 m on the grid against the
+  sensor's 0.05 m); averaging the about 10 raw samples of each 0.51 s grid step would cut
+  the white noise by about 3 before any model sees it: the resampling's business, not this
+  module's (not measured here).
 * **Refit** (:meth:`AutoForecaster.refit`): one Gram matrix and one Cholesky factorisation
   per chosen group of nested models (the combination refits both VARs from one Gram of
   the long one), a few times the VAR baseline's fit, so a node can run :meth:`fit` every

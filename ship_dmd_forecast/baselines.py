@@ -172,11 +172,14 @@ def recursive_forecast(tail, coefficients, lags, steps):
     buffer = np.empty((batch, top + 1 + steps, n))
     buffer[:, :top + 1] = tail
     intercept = coefficients[:, :1, :]                                # (B, 1, n)
-    gain = coefficients[:, 1:, :]                                     # (B, n L, n)
+    # the gain on every lag 0..top, zero where a lag is not a regressor: the state is then
+    # a contiguous slice of the buffer (a view), not a gather and copy of the lagged rows
+    gain = np.zeros((batch, top + 1, n, n))
+    gain[:, top - lags] = coefficients[:, 1:, :].reshape(batch, len(lags), n, n)
+    gain = gain.reshape(batch, (top + 1) * n, n)
     for step in range(steps):
-        now = top + step
-        state = buffer[:, now - lags, :].reshape(batch, 1, -1)       # (B, 1, n L)
-        buffer[:, now + 1:now + 2] = state @ gain + intercept
+        state = buffer[:, step:step + top + 1].reshape(batch, 1, -1)     # (B, 1, n (top+1))
+        buffer[:, top + 1 + step:top + 2 + step] = state @ gain + intercept
     return buffer[:, top + 1:]
 
 

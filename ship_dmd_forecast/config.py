@@ -202,8 +202,13 @@ PARAMETERS = (
        'backtests on', low=8, high=256, restarts='model'),
     _p('reselect_every', int, 8, 'refits',
        'auto: the full backtest (selection and interval calibration) runs every this many '
-       'refits; in between the chosen models are refitted on the new history', low=1,
-       high=64),
+       'refits, off the refit path, and is used from the next refit on; every refit fits '
+       'the chosen models on the new history', low=1, high=64),
+    _p('modes_cpu_share', float, 0.02, 'fraction of one core',
+       'auto: the modal table is recomputed after a full backtest only if its last '
+       'computation took at most this share of the time since (the eigen-analysis of a '
+       'long-memory VAR costs about half a second for KCS)', low=0.0, high=1.0,
+       open_low=True),
     _p('interval_level', float, 0.9, '', 'coverage of ~/forecast/lower and ~/forecast/upper '
        '(auto)', low=0.0, high=1.0, open_low=True, open_high=True, restarts='model'),
     _p('niw', int, 8, 'encounter waves', 'input (training) window of the paper method',

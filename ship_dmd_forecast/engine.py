@@ -9,7 +9,21 @@ skill (:mod:`ship_dmd_forecast.skill`) and owns its health: :meth:`ForecastEngin
 returns a :class:`HealthReport` (level, reasons, counters, latencies, live skill, buffer
 fill). The node only converts messages, publishes results and turns the report into a
 ``DiagnosticArray``. The configuration is the contract of :mod:`ship_dmd_forecast.config`.
+
+``method: auto`` schedule. A full backtest (:meth:`AutoForecaster.fit`: selection and
+interval calibration, with the modal table of the chosen model when ``modes_cpu_share``
+allows) is a *selection job* on a copy of the window; it starts after a refit has been
+published, and the next refit adopts it once it is done: it refits the newly chosen models
+on the newest window (:meth:`AutoForecaster.refit`). Every refit is therefore a refit, and
+the refit-to-publish latency is that of a refit. Reason: the full backtest of KCS costs
+about ten refits and its modal table about a hundred, and both ran on the executor before,
+which made the p99 latency the full backtest's (about 200 ms against a 12 ms median).
+The first forecast of a grid segment waits for the first job, one wave. ``background=True``
+(the node) runs the jobs in one worker thread (numpy and LAPACK release the GIL); with the
+default ``False`` they run at once in the caller, after the refit's callbacks, so offline
+use and the tests see the same schedule and the same numbers, deterministically.
 """
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 import math
 import time
@@ -100,6 +114,50 @@ class HealthReport:
         return '; '.join(self.reasons)
 
 
+class _InlineJobs:
+    """Run a job at once in the caller (the executor interface, for offline use)."""
+
+    @staticmethod
+    def submit(function, *args):
+        future = Future()
+        try:
+            future.set_result(function(*args))
+        except Exception as error:  # delivered to the caller as a thread's would be
+            future.set_exception(error)
+        return future
+
+    @staticmethod
+    def shutdown(wait=True, cancel_futures=False):
+        """Nothing to stop."""
+
+
+@dataclass(frozen=True)
+class _Job:
+    future: Future
+    segment: int
+    generation: int         # the model build it belongs to
+    start: float            # monotonic time it started [s]
+
+
+def _finite_modes(model):
+    """Return the finite rows of ``model``'s modal table ``(k, 3)``."""
+    table = np.asarray(model.modes().as_array(), dtype=float)
+    return table[np.all(np.isfinite(table), axis=1)]
+
+
+def _selection_job(model, window, dt, with_modes):
+    """Run a full backtest (and the modal table); return (model, table or None, CPU [s])."""
+    model.fit(window, dt)
+    if not with_modes:
+        return model, None, 0.0
+    start = time.thread_time()
+    try:
+        table = _finite_modes(model)
+    except (ValueError, np.linalg.LinAlgError):
+        table = None
+    return model, table, time.thread_time() - start
+
+
 def _fmt(value, digits=4):
     if value is None or not math.isfinite(value):
         return 'n/a'
@@ -136,6 +194,10 @@ class ForecastEngine:
     config : dict, optional
         Parameter values of the contract (:data:`ship_dmd_forecast.config.PARAMETERS`);
         missing ones take their defaults.
+    background : bool, optional
+        Run ``method: auto`` selection jobs in a worker thread (default False: in the
+        caller, right after the refit that started them; see the module notes). Call
+        :meth:`close` when done with a background engine.
 
     Raises
     ------
@@ -144,9 +206,11 @@ class ForecastEngine:
 
     """
 
-    def __init__(self, config=None):
+    def __init__(self, config=None, background=False):
         """Validate ``config``, build the grid, the model and the skill tracker."""
         self.config = complete(config)
+        self._jobs = (ThreadPoolExecutor(max_workers=1, thread_name_prefix='selection')
+                      if background else _InlineJobs())
         self.fit_failures = 0
         self.nonfinite_forecasts = 0
         self.internal_errors = 0
@@ -157,6 +221,7 @@ class ForecastEngine:
         self._latency_count = 0
         self._start = time.monotonic()
         self._last_status = self._start
+        self._generation = 0              # grid and model builds: a job of an older one is void
         self._build_grid()
         self._build_model()
         self._reported = (dict(self.grid.rejected), dict(self.grid.resets))
@@ -232,6 +297,7 @@ class ForecastEngine:
             self.grid.rejected.update(counters[0])
             self.grid.resets.update(counters[1])
         self._te_used = period
+        self._generation += 1
         self._last_fit_row = None
         self._last_fit_segment = None
 
@@ -245,9 +311,14 @@ class ForecastEngine:
     def _build_model(self):
         c = self.config
         self.model = self._make_model()
-        self._selected_on = None          # grid segment of the last full (backtested) fit
+        self._generation += 1
+        self._selected_on = None          # grid segment of the model's full (backtested) fit
         self._refits_since_selection = 0
-        self._modes_table = None          # auto: the modal table of the last full fit
+        self._job = None                  # auto: the pending selection job
+        self._due = None                  # auto: (segment, window) a new job should start on
+        self._modes_table = None          # auto: the last modal table computed
+        self._modes_fitted_at = None      # its model's fit time (monotonic) [s]
+        self._modes_cost = 0.0            # CPU time it took [s]
         waves_pending = int(math.ceil(c['now'] / c['refit_every'])) + 1
         self.skill = ForecastSkill(self.steps, self.grid.n, c['samples_per_wave'],
                                    max_pending=waves_pending, window=c['skill_window'])
@@ -351,15 +422,19 @@ class ForecastEngine:
             self._last_fit_segment = grid.segment
             self._last_fit_row = index
             result = self._refit()
-            if result is None:
-                continue
-            if on_forecast is not None:
-                on_forecast(result)
-            if on_modes is not None:
-                table = self.modes()
-                if table is not None:
-                    on_modes(table)
+            if result is not None:
+                if on_forecast is not None:
+                    on_forecast(result)
+                if on_modes is not None:
+                    table = self.modes()
+                    if table is not None:
+                        on_modes(table)
+            self._start_selection()
         return reason
+
+    def close(self):
+        """Stop the selection worker (a running job finishes; pending work is dropped)."""
+        self._jobs.shutdown(wait=False, cancel_futures=True)
 
     @property
     def resets(self):
@@ -374,22 +449,19 @@ class ForecastEngine:
         """
         Return the finite rows of the modal table ``(k, 3)`` of the model in use, or None.
 
-        ``paper``: the last fit's. ``auto``: the table of the last full (backtested) fit,
-        kept through the refits in between: the eigen-analysis of a long-memory VAR's
-        companion matrix (``n (max lag + 1)`` square, 539 for KCS) costs about half a second,
-        ten times a fit, while the chosen model changes only at a full fit.
+        ``paper``: the last fit's. ``auto``: the table computed by the last selection job
+        that computed one, kept through the refits in between: the eigen-analysis of a
+        long-memory VAR's companion matrix (``n (max lag + 1)`` square, 539 for KCS) costs
+        about half a second, a hundred refits, so a job computes it only when its last cost
+        is at most ``modes_cpu_share`` of the time since (its age is in the diagnostics).
         """
-        if self._modes_table is not None:
+        if self.config['method'] == 'auto':
             return self._modes_table
         try:
-            table = np.asarray(self.model.modes().as_array(), dtype=float)
+            return _finite_modes(self.model)
         except (ValueError, np.linalg.LinAlgError) as error:
             self.last_error = f'modal table failed: {error}'
             return None
-        table = table[np.all(np.isfinite(table), axis=1)]
-        if self.config['method'] == 'auto':
-            self._modes_table = table
-        return table
 
     def _follow_estimate(self):
         estimate = self.grid.estimator.period
@@ -403,20 +475,57 @@ class ForecastEngine:
         self.grid.max_gap_ns = int(round(max_gap_s(self.config, dt) * NS))
         self.grid.set_dt(dt)
 
+    def _adopt_selection(self):
+        """Take over a finished selection job of the current grid segment."""
+        job = self._job
+        if job is None or not job.future.done():
+            return
+        self._job = None
+        try:
+            model, table, cost = job.future.result()
+        except (ValueError, np.linalg.LinAlgError) as error:
+            self.fit_failures += 1
+            self.last_error = f'full backtest failed: {error}'
+            return
+        if job.segment != self.grid.segment or job.generation != self._generation:
+            return                          # a grid reset or a new model since it started
+        self.model, self._selected_on, self._refits_since_selection = model, job.segment, 0
+        if table is not None:
+            self._modes_table, self._modes_fitted_at, self._modes_cost = table, job.start, cost
+
+    def _start_selection(self):
+        """Start the selection job a refit found due (after that refit's callbacks)."""
+        if self._due is None:
+            return
+        segment, window = self._due
+        self._due = None
+        start = time.monotonic()
+        last = self._modes_fitted_at
+        with_modes = (last is None
+                      or self._modes_cost <= self.config['modes_cpu_share'] * (start - last))
+        future = self._jobs.submit(_selection_job, self._make_model(), window, self.grid.dt,
+                                   with_modes)
+        self._job = _Job(future, segment, self._generation, start)
+
     def _refit(self):
         stamps, window = self.grid.ring.window()
         start = time.perf_counter()
         lower = upper = None
         auto = self.config['method'] == 'auto'
+        if auto:
+            self._adopt_selection()
+            if self._job is None and (self._selected_on != self.grid.segment or
+                                      self._refits_since_selection
+                                      >= self.config['reselect_every'] - 1):
+                self._due = (self.grid.segment, window.copy())
+            if self._selected_on != self.grid.segment:
+                return None                 # the segment's first selection is running
         try:
-            if auto and self._selected_on == self.grid.segment and \
-                    self._refits_since_selection < self.config['reselect_every']:
+            if auto:
                 self.model.refit(window, self.grid.dt)
                 self._refits_since_selection += 1
             else:
                 self.model.fit(window, self.grid.dt)
-                self._selected_on, self._refits_since_selection = self.grid.segment, 1
-                self._modes_table = None
             values = self.model.forecast(self.steps)
             if auto:
                 lower, upper = self.model.interval(self.steps)
@@ -564,4 +673,10 @@ class ForecastEngine:
                                 ('baseline_nrmse', skill.baseline_skill),
                                 ('coverage', skill.coverage)):
             values += [(f'{label}_now_{i + 1}', _fmt(x)) for i, x in enumerate(per_wave)]
-        return values + [('method', self.config['method']), ('choice', self.choice)]
+        values += [('method', self.config['method']), ('choice', self.choice)]
+        if self.config['method'] == 'auto':
+            age = (None if self._modes_fitted_at is None
+                   else time.monotonic() - self._modes_fitted_at)
+            values += [('modes_age_s', _fmt(age)),
+                       ('modes_cpu_ms', _fmt(self._modes_cost * 1e3))]
+        return values

@@ -7,8 +7,14 @@ Input topics and their ROS types, the flat field vector each message is reduced 
 quaternion / Euler-angle conversion (REP 103) that turns an odometry orientation into roll,
 pitch and yaw. The same functions work on rclpy messages and on messages deserialized by
 rosbags, because both expose the ROS field names as attributes; nothing here imports ROS.
+
+:func:`fields_from_cdr` reads the same fields straight from a serialized message
+(little-endian plain CDR, what the ROS 2 middlewares send): rclpy builds a Python object of
+every nested message, about 230 us for one nav_msgs/Odometry on this project's machines,
+while the node needs 13 numbers at known offsets (a few microseconds).
 """
 import math
+import struct
 
 import numpy as np
 
@@ -32,6 +38,9 @@ FIELDS = {
 
 #: Joint name of the rudder in sensor_msgs/JointState.
 RUDDER_JOINT = 'rudder'
+
+#: Encapsulation header of little-endian plain CDR (the serialization of ROS 2 messages).
+CDR_LE = b'\x00\x01'
 
 
 def stamp_ns(msg):
@@ -82,6 +91,117 @@ def fields_from_message(kind, msg):
         wrench = msg.wrench
         return np.array((wrench.force.x, wrench.torque.x), dtype=float)
     raise ValueError(f'unknown input kind {kind!r}; expected one of {sorted(TOPICS)}')
+
+
+def _align(pos, size):
+    return (pos + size - 1) // size * size
+
+
+def _cdr_string(body, pos):
+    """Return (text, end) of the CDR string at ``pos`` (body offsets)."""
+    pos = _align(pos, 4)
+    (length,) = struct.unpack_from('<I', body, pos)
+    end = pos + 4 + length
+    if length == 0 or end > len(body):
+        raise ValueError('bad CDR string')
+    return bytes(body[pos + 4:end - 1]).decode('utf-8'), end
+
+
+def cdr_layout(kind, body):
+    """
+    Return the layout of one little-endian CDR message body of ``kind``.
+
+    Parameters
+    ----------
+    kind : {'odometry', 'rudder', 'propeller'}
+        Input kind, see :data:`TOPICS`.
+    body : bytes-like
+        The message after its 4-byte encapsulation header.
+
+    Returns
+    -------
+    frame_id : str
+        The header's frame id.
+    static_end : int
+        Bytes ``[8, static_end)`` hold the strings and sequence lengths that fix the layout.
+    offsets : list of int
+        Offset of every field of ``FIELDS[kind]`` (a float64 each), from the body's start.
+    end : int
+        The least body length that holds every field.
+
+    Raises
+    ------
+    ValueError
+        If a string is malformed, or a JointState has no rudder position.
+    struct.error
+        If the body ends inside a string or sequence header.
+
+    """
+    frame_id, pos = _cdr_string(body, 8)
+    if kind == 'odometry':
+        _, pos = _cdr_string(body, pos)
+        base = _align(pos, 8)
+        twist = base + 7 * 8 + 36 * 8
+        offsets = [base + 8 * i for i in range(7)] + [twist + 8 * i for i in range(6)]
+        return frame_id, base, offsets, base + 2 * (36 * 8) + 13 * 8
+    if kind == 'rudder':
+        pos = _align(pos, 4)
+        (count,) = struct.unpack_from('<I', body, pos)
+        pos += 4
+        names = []
+        for _ in range(count):
+            name, pos = _cdr_string(body, pos)
+            names.append(name)
+        pos = _align(pos, 4)
+        (positions,) = struct.unpack_from('<I', body, pos)
+        base = _align(pos + 4, 8)
+        if RUDDER_JOINT not in names or names.index(RUDDER_JOINT) >= positions:
+            raise ValueError(f'JointState has no position for a {RUDDER_JOINT!r} joint')
+        return frame_id, base, [base + 8 * names.index(RUDDER_JOINT)], base + 8 * positions
+    if kind == 'propeller':
+        base = _align(pos, 8)
+        return frame_id, base, [base, base + 24], base + 48
+    raise ValueError(f'unknown input kind {kind!r}; expected one of {sorted(TOPICS)}')
+
+
+def fields_from_cdr(kind, raw):
+    """
+    Return the stamp and field vector of one serialized message, or None if not plain CDR LE.
+
+    The result equals ``stamp_ns(msg), fields_from_message(kind, msg)`` of the deserialized
+    message. Other encapsulations (big-endian, XCDR2) return None, for the caller to
+    deserialize in full.
+
+    Parameters
+    ----------
+    kind : {'odometry', 'rudder', 'propeller'}
+        Input kind, see :data:`TOPICS`.
+    raw : bytes-like
+        The serialized message, encapsulation header included.
+
+    Returns
+    -------
+    (int, ndarray of shape (len(FIELDS[kind]),)) or None
+        Header stamp [ns] and fields; non-finite values are returned as they are.
+
+    Raises
+    ------
+    ValueError
+        If the message is truncated or malformed.
+
+    """
+    if bytes(raw[:2]) != CDR_LE:
+        return None
+    body = memoryview(raw)[4:]
+    try:
+        _, _, offsets, end = cdr_layout(kind, body)
+        if end > len(body):
+            raise ValueError(f'{kind} message truncated: {len(body)} of {end} bytes')
+        sec, nanosec = struct.unpack_from('<iI', body, 0)
+    except (struct.error, UnicodeDecodeError) as error:
+        raise ValueError(f'malformed {kind} message: {error}') from None
+    fields = np.array([struct.unpack_from('<d', body, offset)[0] for offset in offsets])
+    return sec * NS + nanosec, fields
 
 
 class ScalarMath:

@@ -297,7 +297,12 @@ def test_sigterm_record_finishes_the_bag(tmp_path):
     """SIGTERM: summary and footer written, rosbags opens the bag without reindex."""
     with Processes(tmp_path) as procs:
         rec = procs.start('record', ros2_run('record', str(tmp_path / 'out')))
-        time.sleep(2.0)
+        # the bag directory exists once rclpy (and its signal handling) is up; a loaded
+        # machine can take longer than a fixed sleep to get there
+        deadline = time.monotonic() + 60.0
+        while not (tmp_path / 'out').exists() and time.monotonic() < deadline:
+            time.sleep(0.1)
+        time.sleep(1.0)
         assert procs.stop('record', signal.SIGTERM) == 0, procs.log('record')
         assert rec.returncode == 0
     with Reader(tmp_path / 'out') as reader:

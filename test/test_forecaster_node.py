@@ -138,10 +138,15 @@ class Recorder:
         self.messages.append(deserialize_message(serialize_message(msg), type(msg)))
 
 
-def make_node(**params):
-    """Create a ForecasterNode with parameter overrides and recording publishers."""
+def make_node(background_selection=False, **params):
+    """
+    Create a ForecasterNode with parameter overrides and recording publishers.
+
+    Selection jobs run in the caller by default, so ``method: auto`` is deterministic.
+    """
     overrides = [Parameter(k, value=v) for k, v in params.items()]
-    node = ForecasterNode(parameter_overrides=overrides)
+    node = ForecasterNode(background_selection=background_selection,
+                          parameter_overrides=overrides)
     for name in ('pub_forecast', 'pub_trajectory', 'pub_modes', 'pub_period',
                  'pub_diagnostics'):
         setattr(node, name, Recorder())
@@ -149,9 +154,9 @@ def make_node(**params):
 
 
 def feed(node, messages):
-    """Hand (kind, message) pairs to the node's input callbacks."""
+    """Hand (kind, message) pairs to the node's raw input callbacks, serialized by rclpy."""
     for kind, msg in messages:
-        getattr(node, f'on_{kind}')(msg)
+        getattr(node, f'on_{kind}')(msg if isinstance(msg, bytes) else serialize_message(msg))
 
 
 def diagnostics_values(node):
@@ -275,8 +280,12 @@ def test_auto_method_equals_the_offline_auto_forecaster(ros_context, synthetic_b
         for k, (traj, low, high) in enumerate(zip(trajectories, lower.messages, upper.messages)):
             last = index[traj.header.stamp.sec * NS + traj.header.stamp.nanosec]
             window = series.values[max(0, last + 1 - capacity):last + 1]
-            # the full backtest every third refit, the chosen models refitted in between
-            (model.fit if k % 3 == 0 else model.refit)(window, 2.0 / 32)
+            # every third refit uses a full backtest run on the window of the refit before
+            # (one wave earlier) and refits its chosen models; the others only refit
+            if k % 3 == 0:
+                model.fit(series.values[max(0, last + 1 - 32 - capacity):last + 1 - 32],
+                          2.0 / 32)
+            model.refit(window, 2.0 / 32)
             expected_lo, expected_hi = model.interval(64)
             np.testing.assert_allclose([p.positions for p in traj.points], model.forecast(64),
                                        rtol=0, atol=1e-9)
@@ -288,6 +297,31 @@ def test_auto_method_equals_the_offline_auto_forecaster(ros_context, synthetic_b
         status, values = diagnostics_values(node)
         assert values['method'] == 'auto' and values['choice'].startswith('wave 1:')
         assert values['coverage_now_1'] != 'n/a'
+    finally:
+        node.destroy_node()
+
+
+def test_auto_method_with_background_selection(ros_context, synthetic_bag):
+    """The full backtests run in a worker thread; forecasts, bands and modes still go out."""
+    node = make_node(background_selection=True, encounter_period=2.0, max_gap_s=0.25,
+                     method='auto', history_waves=12, now=2, reselect_every=2)
+    lower, upper = Recorder(), Recorder()
+    node.pub_lower, node.pub_upper = lower, upper
+    try:
+        messages = list(bag_messages(synthetic_bag))
+        for start in range(0, len(messages), 200):
+            feed(node, messages[start:start + 200])
+            time.sleep(0.05)            # messages arrive over time; the worker catches up
+        trajectories = node.pub_trajectory.messages
+        assert len(trajectories) >= 5 and len(upper.messages) == len(trajectories)
+        for traj, low, high in zip(trajectories, lower.messages, upper.messages):
+            mid = np.array([p.positions for p in traj.points])
+            assert np.all(np.isfinite(mid))
+            assert np.all(np.array([p.positions for p in low.points]) <= mid)
+            assert np.all(mid <= np.array([p.positions for p in high.points]))
+        assert len(node.pub_modes.messages) == len(trajectories)
+        _, values = diagnostics_values(node)
+        assert values['fit_failures'] == '0' and values['modes_age_s'] != 'n/a'
     finally:
         node.destroy_node()
 
@@ -347,13 +381,15 @@ def test_bad_input_is_rejected_counted_and_the_node_resumes(ros_context, synthet
         bad.append(('odometry', [m for k, m in first if k == 'odometry'][-3]))
         from sensor_msgs.msg import JointState
         bad.append(('rudder', JointState(name=['flap'], position=[0.1])))
+        # a truncated message
+        bad.append(('odometry', serialize_message(odometry)[:100]))
         feed(node, bad)
         status, values = diagnostics_values(node)
         assert status.level == b'\x01'
         assert 'rejected samples' in status.message
         for key, count in (('rejected_nonfinite', 2), ('rejected_absurd', 2),
                            ('rejected_duplicate', 1), ('rejected_out_of_order', 1),
-                           ('rejected_malformed', 1)):
+                           ('rejected_malformed', 2)):
             assert int(values[key]) == count, key
         # a gap of 2 s on both topics: reset, warm-up, forecasts again; none across the gap
         second = messages[len(messages) // 3:]

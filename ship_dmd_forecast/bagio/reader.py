@@ -27,7 +27,7 @@ from ship_dmd_forecast.bagio.recovery import mcap_is_complete, recovered_informa
 from ship_dmd_forecast.bagio.recovery import scan_mcap, warn
 from ship_dmd_forecast.bagio.reindex import REINDEXED_KEY, storage_file
 from ship_dmd_forecast.executable import UnreadableInput
-from ship_dmd_forecast.messages import FIELDS, fields_from_message, NS, RUDDER_JOINT
+from ship_dmd_forecast.messages import cdr_layout, CDR_LE, FIELDS, fields_from_message, NS
 from ship_dmd_forecast.messages import stamp_ns, TOPICS
 import yaml
 
@@ -262,61 +262,14 @@ def _select(available, topics, required):
 
 # --- vectorised CDR decoding ----------------------------------------------------------------
 
-def _align(pos, size):
-    return (pos + size - 1) // size * size
-
-
-def _string(body, pos):
-    """Return (text, end) of the CDR string at ``pos`` (body offsets)."""
-    pos = _align(pos, 4)
-    (length,) = struct.unpack_from('<I', body, pos)
-    end = pos + 4 + length
-    if length == 0 or end > len(body):
-        raise ValueError('bad CDR string')
-    return bytes(body[pos + 4:end - 1]).decode('utf-8'), end
-
-
-def _layout(kind, body):
-    """
-    Return (frame_id, static_end, field offsets, end) of one little-endian CDR body.
-
-    Offsets are from the start of the body (after the 4-byte encapsulation header). Bytes
-    ``[8, static_end)`` hold the strings and sequence lengths that fix the layout; ``end``
-    is the least body length that holds every field.
-    """
-    frame_id, pos = _string(body, 8)
-    if kind == 'odometry':
-        _, pos = _string(body, pos)
-        base = _align(pos, 8)
-        twist = base + 7 * 8 + 36 * 8
-        offsets = [base + 8 * i for i in range(7)] + [twist + 8 * i for i in range(6)]
-        return frame_id, base, offsets, base + 2 * (36 * 8) + 13 * 8
-    if kind == 'rudder':
-        pos = _align(pos, 4)
-        (count,) = struct.unpack_from('<I', body, pos)
-        pos += 4
-        names = []
-        for _ in range(count):
-            name, pos = _string(body, pos)
-            names.append(name)
-        pos = _align(pos, 4)
-        (positions,) = struct.unpack_from('<I', body, pos)
-        base = _align(pos + 4, 8)
-        if RUDDER_JOINT not in names or names.index(RUDDER_JOINT) >= positions:
-            raise ValueError('no rudder position')
-        return frame_id, base, [base + 8 * names.index(RUDDER_JOINT)], base + 8 * positions
-    base = _align(pos, 8)
-    return frame_id, base, [base, base + 24], base + 48
-
-
 def _decode_vectorised(kind, msgtype, raws):
     """Decode same-layout CDR messages at once; return None when they do not qualify."""
     length = len(raws[0])
-    if any(len(raw) != length for raw in raws) or bytes(raws[0][:2]) != b'\x00\x01':
+    if any(len(raw) != length for raw in raws) or bytes(raws[0][:2]) != CDR_LE:
         return None
     body0 = memoryview(raws[0])[4:]
     try:
-        frame_id, static_end, offsets, needed = _layout(kind, body0)
+        frame_id, static_end, offsets, needed = cdr_layout(kind, body0)
     except (ValueError, struct.error, UnicodeDecodeError):
         return None
     if needed > len(body0):

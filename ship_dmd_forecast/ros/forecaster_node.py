@@ -30,7 +30,10 @@ Subscribed (names are parameters; input QoS ``sensor_data`` by default):
 
 - ``/ship/odometry`` nav_msgs/Odometry, ``/ship/rudder`` sensor_msgs/JointState (joint
   ``rudder``), ``/ship/propeller`` geometry_msgs/WrenchStamped; only the kinds the
-  configured variables need.
+  configured variables need. Subscribed raw: the fields are read from the serialized
+  message (:func:`ship_dmd_forecast.messages.fields_from_cdr`), which costs a few
+  microseconds where rclpy's deserialization of an Odometry costs about 230; a message that
+  is not little-endian plain CDR is deserialized in full.
 
 Published at every refit (reliable QoS by default):
 
@@ -85,12 +88,14 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, qos_profile_system_default, QoSProfile,
                        ReliabilityPolicy)
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from ship_dmd_forecast.blas import limit_blas_threads
 from ship_dmd_forecast.config import PARAMETERS, SCHEMA, validate
 from ship_dmd_forecast.engine import ForecastEngine
 from ship_dmd_forecast.executable import ros_session, run_main, spin
-from ship_dmd_forecast.messages import fields_from_message, NS, stamp_ns
+from ship_dmd_forecast.messages import fields_from_cdr, fields_from_message, NS
+from ship_dmd_forecast.messages import stamp_ns
 from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
@@ -169,6 +174,10 @@ class ForecasterNode(LifecycleNode):
 
     Parameters
     ----------
+    background_selection : bool, optional
+        Run the ``method: auto`` full backtests in a worker thread, off the refit path
+        (default True; False runs them in the executor right after the refit, for tests
+        that need a deterministic schedule; :mod:`ship_dmd_forecast.engine`).
     **kwargs
         Passed to :class:`rclpy.lifecycle.LifecycleNode` (e.g. ``parameter_overrides``).
 
@@ -180,9 +189,10 @@ class ForecasterNode(LifecycleNode):
 
     """
 
-    def __init__(self, **kwargs):
+    def __init__(self, background_selection=True, **kwargs):
         """Declare and validate the parameters; configure and activate with ``autostart``."""
         super().__init__(NODE_NAME, **kwargs)
+        self._background_selection = bool(background_selection)
         try:
             for parameter in PARAMETERS:
                 default = parameter.default
@@ -243,7 +253,7 @@ class ForecasterNode(LifecycleNode):
     def _configure(self):
         config = self._config()
         try:
-            self.engine = ForecastEngine(config)
+            self.engine = ForecastEngine(config, background=self._background_selection)
             self.engine.warm_up()
         except ValueError as error:
             self.engine = None
@@ -313,7 +323,15 @@ class ForecasterNode(LifecycleNode):
             if publisher is not None and hasattr(publisher, 'handle'):
                 self.destroy_lifecycle_publisher(publisher)
             setattr(self, name, None)
+        if self.engine is not None:
+            self.engine.close()
         self.engine = None
+
+    def destroy_node(self):
+        """Stop the engine's selection worker, then destroy the node."""
+        if self.engine is not None:
+            self.engine.close()
+        super().destroy_node()
 
     # -- parameters ----------------------------------------------------------------------
     def _config(self):
@@ -353,7 +371,7 @@ class ForecasterNode(LifecycleNode):
         for kind, topic in wanted.items():
             if kind not in self._inputs:
                 sub = self.create_subscription(_MESSAGE_TYPES[kind], topic,
-                                               getattr(self, f'on_{kind}'), qos)
+                                               getattr(self, f'on_{kind}'), qos, raw=True)
                 self._inputs[kind] = (topic, sub, qos_key)
 
     def _unsubscribe(self):
@@ -361,27 +379,30 @@ class ForecasterNode(LifecycleNode):
             self.destroy_subscription(sub)
         self._inputs = {}
 
-    def on_odometry(self, msg):
-        """Handle one nav_msgs/Odometry message."""
-        self._on_input('odometry', msg)
+    def on_odometry(self, raw):
+        """Handle one serialized nav_msgs/Odometry message."""
+        self._on_input('odometry', raw)
 
-    def on_rudder(self, msg):
-        """Handle one sensor_msgs/JointState message."""
-        self._on_input('rudder', msg)
+    def on_rudder(self, raw):
+        """Handle one serialized sensor_msgs/JointState message."""
+        self._on_input('rudder', raw)
 
-    def on_propeller(self, msg):
-        """Handle one geometry_msgs/WrenchStamped message."""
-        self._on_input('propeller', msg)
+    def on_propeller(self, raw):
+        """Handle one serialized geometry_msgs/WrenchStamped message."""
+        self._on_input('propeller', raw)
 
-    def _on_input(self, kind, msg):
+    def _on_input(self, kind, raw):
         received = time.perf_counter()
         engine = self.engine
         if engine is None:
             return
         try:
             try:
-                fields = fields_from_message(kind, msg)
-                stamp = stamp_ns(msg)
+                decoded = fields_from_cdr(kind, raw)
+                if decoded is None:     # another encapsulation: rclpy decodes it
+                    msg = deserialize_message(raw, _MESSAGE_TYPES[kind])
+                    decoded = stamp_ns(msg), fields_from_message(kind, msg)
+                stamp, fields = decoded
             except (ValueError, AttributeError, TypeError, IndexError) as error:
                 engine.reject_malformed(kind)
                 self._events.warn('malformed', f'rejected a malformed {kind} message: {error}')
