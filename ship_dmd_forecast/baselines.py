@@ -66,6 +66,11 @@ def _check_ridge(ridge):
     return float(ridge)
 
 
+#: Largest batch that :func:`recursive_forecast` iterates on a zero-padded contiguous state
+#: (measured: 2.5x faster for one 25-lag forecast, 25 % slower for 128 at once).
+SMALL_BATCH = 4
+
+
 def lag_rows(x, lags):
     """
     Return the regression rows ``[1, x_{k - l} for l in lags, x_{k+1}]`` of every sample.
@@ -172,14 +177,19 @@ def recursive_forecast(tail, coefficients, lags, steps):
     buffer = np.empty((batch, top + 1 + steps, n))
     buffer[:, :top + 1] = tail
     intercept = coefficients[:, :1, :]                                # (B, 1, n)
-    # the gain on every lag 0..top, zero where a lag is not a regressor: the state is then
-    # a contiguous slice of the buffer (a view), not a gather and copy of the lagged rows
-    gain = np.zeros((batch, top + 1, n, n))
-    gain[:, top - lags] = coefficients[:, 1:, :].reshape(batch, len(lags), n, n)
-    gain = gain.reshape(batch, (top + 1) * n, n)
+    gain = coefficients[:, 1:, :]                                     # (B, n L, n)
+    window = len(lags) == top + 1 or batch <= SMALL_BATCH
+    if window:
+        # the gain on every lag 0..top (zero where a lag is not a regressor): the state is
+        # then a slice of the buffer, a view, instead of a gather and copy of the lagged
+        # rows; that gather dominates one forecast, the extra zero products a large batch
+        full = np.zeros((batch, top + 1, n, n))
+        full[:, top - lags] = gain.reshape(batch, len(lags), n, n)
+        gain = full.reshape(batch, (top + 1) * n, n)
     for step in range(steps):
-        state = buffer[:, step:step + top + 1].reshape(batch, 1, -1)     # (B, 1, n (top+1))
-        buffer[:, top + 1 + step:top + 2 + step] = state @ gain + intercept
+        now = top + step
+        state = buffer[:, step:now + 1] if window else buffer[:, now - lags, :]
+        buffer[:, now + 1:now + 2] = state.reshape(batch, 1, -1) @ gain + intercept
     return buffer[:, top + 1:]
 
 
