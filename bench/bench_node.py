@@ -18,6 +18,9 @@ For each executor (``single_threaded``, ``events``), in one run:
    seconds is divided by the wall time. The refit-to-publish p99 and the median fit time
    are read from the same process's last ``/diagnostics`` (over all its refits, fast
    phase included); the target for ``auto`` on KCS is p99 <= 3x the median fit.
+3. The floor of that CPU share, first: a node that only receives the KCS topics at rate 1
+   (events executor, the forecaster's input QoS, callbacks that do nothing), with raw
+   subscriptions (as the forecaster) and with rclpy deserializing every message.
 
 Run after ``make build`` inside scripts/isolated.sh (``make bench-node``). The figures depend
 on the load of the machine; executors and methods are compared under the same load.
@@ -161,6 +164,42 @@ def nominal_phase(probe, executor, params, method, bag, topics, args, logdir):
     return (cpu1 - cpu0) / (wall1 - wall0), status
 
 
+#: A node that only receives: the floor of the nominal-rate CPU share (argv: topics..., raw).
+FLOOR_NODE = """
+import sys
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.experimental import EventsExecutor
+from ship_dmd_forecast.executable import spin
+from ship_dmd_forecast.messages import TOPICS
+from ship_dmd_forecast.ros.forecaster_node import _MESSAGE_TYPES, _qos
+rclpy.init()
+node = rclpy.create_node('bench_floor')
+types = {topic: _MESSAGE_TYPES[kind] for kind, (topic, _) in TOPICS.items()}
+for topic in sys.argv[1:-1]:
+    node.create_subscription(types[topic], topic, lambda msg: None,
+                             _qos('reliable', 2000), raw=sys.argv[-1] == 'raw')
+executor = EventsExecutor()
+executor.add_node(node)
+spin(executor, timeout_s=0.2)
+"""
+
+
+def floor_phase(probe, bag, topics, raw, args, logdir):
+    """CPU share of :data:`FLOOR_NODE` while ``bag`` plays at rate 1 for the nominal time."""
+    with open(logdir / f'floor_{"raw" if raw else "typed"}.log', 'w') as log:
+        node = subprocess.Popen([sys.executable, '-c', FLOOR_NODE, *topics,
+                                 'raw' if raw else 'typed'], stdout=log, stderr=subprocess.STDOUT)
+        player = replay(bag, 1.0, 0.0, args.nominal_duration + 5.0, topics, log)
+        probe.spin_for(3.0)
+        wall0, cpu0 = time.monotonic(), cpu_seconds(node.pid)
+        probe.spin_for(args.nominal_duration)
+        wall1, cpu1 = time.monotonic(), cpu_seconds(node.pid)
+        stop(player)
+        stop(node)
+    return (cpu1 - cpu0) / (wall1 - wall0)
+
+
 def main(argv=None):
     """Run the benchmark and print a table."""
     parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
@@ -188,7 +227,10 @@ def main(argv=None):
     latency, nominal = {}, []
     bags = (('5415M', '5415m.yaml', args.bag_5415m, ['/ship/odometry', '/ship/rudder']),
             ('KCS', 'kcs.yaml', args.bag_kcs, ['/ship/odometry', '/ship/propeller']))
+    floors = {}
     try:
+        for raw in (True, False):
+            floors[raw] = floor_phase(probe, args.bag_kcs, bags[1][3], raw, args, logdir)
         for executor in args.executors:
             latency[executor] = latency_phase(probe, executor, args, logdir)
             for label, params, bag, topics in bags:
@@ -224,6 +266,8 @@ def main(argv=None):
         fill = status.get('buffer_fill', 'n/a')
         print(f'{executor:16s} {label:5s} {method:6s} {100 * share:10.1f} {refits:>6s} '
               f'{p99:>21s} {fit:>13s} {ratio:>9s} {fill:>6s}')
+    print(f'floor, a node that only receives the KCS topics at rate 1 (events executor): '
+          f'{100 * floors[True]:.1f} % raw, {100 * floors[False]:.1f} % deserialized by rclpy')
     for executor in args.executors:
         shares = {(label, method): share for e, label, method, share, _ in nominal
                   if e == executor}
