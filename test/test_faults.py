@@ -215,6 +215,16 @@ def _bag_count(directory):
         return 0
 
 
+def _forecasts_flushed(directory, read_forecasts):
+    """Return whether a bag being written already holds a forecast."""
+    if _bag_count(directory) == 0:
+        return False
+    try:
+        return bool(read_forecasts(directory))
+    except (OSError, ValueError):
+        return False
+
+
 class Probe:
     """Test-process subscriber keeping (arrival wall time, header stamp) of every forecast."""
 
@@ -263,7 +273,9 @@ def test_kill9_record_loses_at_most_one_flush_period(tmp_path):
                 rec = procs.start(f'record{i}', ros2_run('record', str(out), '--flush-period',
                                                          str(FLUSH_S)))
                 started = time.monotonic()
-                probe.spin_for(30.0, until=lambda: _bag_count(out) > 0)   # recording
+                # recording forecasts (the looped replay makes the forecaster warm up again
+                # at every loop, when the bag may hold diagnostics only)
+                probe.spin_for(30.0, until=lambda: _forecasts_flushed(out, read_forecasts))
                 probe.spin_for(float(rng.uniform(0.2, 3.0)))
                 killed = time.monotonic()
                 rec.send_signal(signal.SIGKILL)
