@@ -17,7 +17,10 @@ For each executor (``single_threaded``, ``events``), in one run:
    forecaster's user + system CPU time (``/proc/PID/stat``) over ``--nominal-duration``
    seconds is divided by the wall time. The refit-to-publish p99 and the median fit time
    are read from the same process's last ``/diagnostics`` (over all its refits, fast
-   phase included); the target for ``auto`` on KCS is p99 <= 3x the median fit.
+   phase included; with the default ``--warm-wall`` of 90 s the KCS history fills at rate 1,
+   so every KCS refit is at the nominal rate: a faster fill lets the selection job of one
+   wave still run at the next refit, which is not the nominal case); the target for
+   ``auto`` on KCS is p99 <= 3x the median fit.
 3. The floor of that CPU share, first: a node that only receives the KCS topics at rate 1
    (events executor, the forecaster's input QoS, callbacks that do nothing), with raw
    subscriptions (as the forecaster) and with rclpy deserializing every message.
@@ -172,13 +175,13 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.experimental import EventsExecutor
 from ship_dmd_forecast.executable import spin
 from ship_dmd_forecast.messages import TOPICS
-from ship_dmd_forecast.ros.forecaster_node import _MESSAGE_TYPES, _qos
+from ship_dmd_forecast.ros.forecaster_node import MESSAGE_TYPES, qos_profile
 rclpy.init()
 node = rclpy.create_node('bench_floor')
-types = {topic: _MESSAGE_TYPES[kind] for kind, (topic, _) in TOPICS.items()}
+types = {topic: MESSAGE_TYPES[kind] for kind, (topic, _) in TOPICS.items()}
 for topic in sys.argv[1:-1]:
     node.create_subscription(types[topic], topic, lambda msg: None,
-                             _qos('reliable', 2000), raw=sys.argv[-1] == 'raw')
+                             qos_profile('reliable', 2000), raw=sys.argv[-1] == 'raw')
 executor = EventsExecutor()
 executor.add_node(node)
 spin(executor, timeout_s=0.2)
@@ -209,8 +212,10 @@ def main(argv=None):
     parser.add_argument('--fast-start', type=float, default=0.0)
     parser.add_argument('--fast-duration', type=float, default=1500.0,
                         help='bag seconds replayed fast (default 1500: about 80 refits)')
-    parser.add_argument('--warm-wall', type=float, default=30.0,
-                        help='wall seconds to fill the history before the nominal phase')
+    parser.add_argument('--warm-wall', type=float, default=90.0,
+                        help='wall seconds to fill the history before the nominal phase '
+                        '(default 90: the KCS history of 66 waves, 87 s, fills at rate 1, '
+                        'so all its refits, and its p99, are at the nominal rate)')
     parser.add_argument('--nominal-duration', type=float, default=60.0,
                         help='wall seconds of CPU measurement per bag, method and executor')
     parser.add_argument('--executors', nargs='+', default=['single_threaded', 'events'])

@@ -296,6 +296,21 @@ class PeriodicPersistence:
         return self._period[np.arange(int(steps)) % self.samples_per_wave]
 
 
+def _mean_square_coordinates(vectors, states):
+    """
+    Return ``mean_j |(V^-1 s_j)_i|^2`` over the rows ``s_j`` of ``states`` (m, N), per mode i.
+
+    With ``m > N`` states, ``S^T = Q R`` and ``V^-1 S^T = (V^-1 R^T) Q^T`` has the row norms of
+    ``V^-1 R^T`` (``Q`` has orthonormal columns): a solve with N right-hand sides instead of
+    m (for KCS's 539-square companion and about 2000 states, a third of the modal table's
+    cost) and no squaring of the conditioning, as a Gram matrix would.
+    """
+    count, size = states.shape
+    right = (np.linalg.qr(states, mode='r').T if count > size else states.T)
+    coordinates = np.linalg.solve(vectors, right)
+    return np.sum(np.abs(coordinates) ** 2, axis=1) / count
+
+
 def modal_table(coefficients, lags, training, dt):
     """
     Return the eigen-analysis of a lagged model's companion matrix as a ModalTable.
@@ -339,9 +354,8 @@ def modal_table(coefficients, lags, training, dt):
     lam, vectors = np.linalg.eig(matrix * scale[None, :] / scale[:, None])
     vectors = vectors / np.linalg.norm(vectors[:n], axis=0)
     states = lagged_windows((training - fixed) / deviation, top)
-    states = states.reshape(states.shape[0], -1).T                     # (n (L + 1), m)
-    coordinates = np.linalg.solve(vectors, states)
-    participation = np.mean(np.abs(coordinates) ** 2, axis=1)
+    states = states.reshape(states.shape[0], -1)                       # (m, n (L + 1))
+    participation = _mean_square_coordinates(vectors, states)
     keep = (lam.imag >= 0) & (lam != 0)
     participation = np.where(lam.imag > 0, 2.0, 1.0) * participation
     omega = np.log(lam[keep]) / dt

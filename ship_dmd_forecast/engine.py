@@ -146,16 +146,21 @@ def _finite_modes(model):
 
 
 def _selection_job(model, window, dt, with_modes):
-    """Run a full backtest (and the modal table); return (model, table or None, CPU [s])."""
+    """
+    Run a full backtest (and the modal table).
+
+    Returns ``(model, table, CPU [s], error)``: ``table`` is None when not asked for or when
+    it failed, and ``error`` then says why (the new selection is still adopted).
+    """
     model.fit(window, dt)
     if not with_modes:
-        return model, None, 0.0
+        return model, None, 0.0, None
     start = time.thread_time()
     try:
-        table = _finite_modes(model)
-    except (ValueError, np.linalg.LinAlgError):
-        table = None
-    return model, table, time.thread_time() - start
+        table, error = _finite_modes(model), None
+    except (ValueError, np.linalg.LinAlgError) as failure:
+        table, error = None, f'modal table failed: {failure}'
+    return model, table, time.thread_time() - start, error
 
 
 def _fmt(value, digits=4):
@@ -212,6 +217,8 @@ class ForecastEngine:
         self._jobs = (ThreadPoolExecutor(max_workers=1, thread_name_prefix='selection')
                       if background else _InlineJobs())
         self.fit_failures = 0
+        self.modes_failures = 0
+        self._selection_error = None
         self.nonfinite_forecasts = 0
         self.internal_errors = 0
         self.last_error = None
@@ -460,6 +467,7 @@ class ForecastEngine:
         try:
             return _finite_modes(self.model)
         except (ValueError, np.linalg.LinAlgError) as error:
+            self.modes_failures += 1
             self.last_error = f'modal table failed: {error}'
             return None
 
@@ -482,16 +490,19 @@ class ForecastEngine:
             return
         self._job = None
         try:
-            model, table, cost = job.future.result()
-        except (ValueError, np.linalg.LinAlgError) as error:
+            model, table, cost, error = job.future.result()
+        except (ValueError, np.linalg.LinAlgError) as failure:
             self.fit_failures += 1
-            self.last_error = f'full backtest failed: {error}'
+            self.last_error = f'full backtest failed: {failure}'
             return
         if job.segment != self.grid.segment or job.generation != self._generation:
             return                          # a grid reset or a new model since it started
         self.model, self._selected_on, self._refits_since_selection = model, job.segment, 0
         if table is not None:
             self._modes_table, self._modes_fitted_at, self._modes_cost = table, job.start, cost
+        elif error is not None:
+            self.modes_failures += 1
+            self._selection_error = error
 
     def _start_selection(self):
         """Start the selection job a refit found due (after that refit's callbacks)."""
@@ -542,7 +553,7 @@ class ForecastEngine:
                                       and np.all(np.isfinite(upper))):
             # too few backtests for the level: the forecast goes out, the band does not
             lower = upper = None
-        self.last_error = None
+        self.last_error, self._selection_error = self._selection_error, None
         training = window[-self.config['samples_per_wave'] * self.config['niw']:] \
             if self.config['method'] == 'paper' else window
         self.skill.add(self.grid.rows, values, self.grid.segment, baseline=training.mean(axis=0),
@@ -663,6 +674,7 @@ class ForecastEngine:
             ('grid_rows_total', str(grid.rows_total)),
             ('gaps_bridged', str(grid.gaps_bridged)),
             ('fit_failures', str(self.fit_failures)),
+            ('modes_failures', str(self.modes_failures)),
             ('nonfinite_forecasts', str(self.nonfinite_forecasts)),
             ('internal_errors', str(self.internal_errors)),
             ('skill_forecasts_scored', str(skill.completed)),

@@ -193,15 +193,36 @@ def fields_from_cdr(kind, raw):
     if bytes(raw[:2]) != CDR_LE:
         return None
     body = memoryview(raw)[4:]
+    cached = _LAST_LAYOUT.get(kind)
     try:
-        _, _, offsets, end = cdr_layout(kind, body)
+        # the layout depends only on the body's bytes [8, static_end): reuse it while they
+        # repeat (a topic's frame ids do not change), else work it out again
+        if cached is None or body[8:8 + len(cached[0])] != cached[0]:
+            _, static_end, offsets, end = cdr_layout(kind, body)
+            cached = (bytes(body[8:static_end]), _stamp_and_fields(offsets), end)
+            _LAST_LAYOUT[kind] = cached
+        _, reader, end = cached
         if end > len(body):
             raise ValueError(f'{kind} message truncated: {len(body)} of {end} bytes')
-        sec, nanosec = struct.unpack_from('<iI', body, 0)
+        sec, nanosec, *fields = reader.unpack_from(body, 0)
     except (struct.error, UnicodeDecodeError) as error:
         raise ValueError(f'malformed {kind} message: {error}') from None
-    fields = np.array([struct.unpack_from('<d', body, offset)[0] for offset in offsets])
-    return sec * NS + nanosec, fields
+    return sec * NS + nanosec, np.array(fields)
+
+
+#: Per input kind, the last layout read: (body bytes that fix it, reader, least body length).
+_LAST_LAYOUT = {}
+
+
+def _stamp_and_fields(offsets):
+    """Return a Struct reading the header stamp and the float64 at each (increasing) offset."""
+    layout, pos = ['<iI'], 8
+    for offset in offsets:
+        if offset < pos:
+            raise ValueError(f'field offsets must increase, got {offsets}')
+        layout.append(f'{offset - pos}xd')
+        pos = offset + 8
+    return struct.Struct(''.join(layout))
 
 
 class ScalarMath:

@@ -119,3 +119,31 @@ def test_constructor_validation():
         ChannelAR(lag_stride=0)
     with pytest.raises(ValueError, match='samples_per_wave'):
         PeriodicPersistence(0)
+
+
+def test_modal_participation_equals_the_direct_modal_coordinates():
+    # VAR(2) on two channels: its modal table's participation against an independent
+    # computation, the mean square of V^-1 s over every lagged training state
+    rng = np.random.default_rng(21)
+    x = ar_process([1.6, -0.8], 3000, 0.0, seed=13, channels=2)
+    x = x + 0.1 * rng.standard_normal(x.shape)
+    model = VAR(nts=3, lag_stride=1, ridge=0.0).fit(x, DT)
+    table = model.modes()
+    n, top = 2, 3
+    blocks = model.coefficients                       # A_j of x_k+1 = c + sum_j A_j x_k-j
+    matrix = np.zeros((n * (top + 1), n * (top + 1)))
+    matrix[:n] = np.hstack(list(blocks))
+    matrix[n:, :-n] = np.eye(n * top)
+    fixed = np.linalg.solve(np.eye(n) - blocks.sum(axis=0), model.intercept)
+    deviation = x.std(axis=0)
+    scale = np.tile(deviation, top + 1)
+    lam, vectors = np.linalg.eig(matrix * scale[None, :] / scale[:, None])
+    vectors = vectors / np.linalg.norm(vectors[:n], axis=0)
+    z = (x - fixed) / deviation
+    states = np.stack([np.concatenate([z[t - k] for k in range(top + 1)])
+                       for t in range(top, len(z))], axis=1)
+    direct = np.mean(np.abs(np.linalg.solve(vectors, states)) ** 2, axis=1)
+    direct = np.where(lam.imag > 0, 2.0, 1.0) * direct
+    for value, weight in zip(table.eigenvalue, table.participation):
+        match = np.argmin(np.abs(lam - value))
+        np.testing.assert_allclose(weight, direct[match], rtol=1e-9)

@@ -203,3 +203,25 @@ def test_auto_method_forecasts_with_a_band_and_reports_coverage():
     # the synthetic record is a noise-free sum of two harmonics: the forecast must beat the
     # window mean it is compared with
     assert float(report['skill_nrmse_now_1']) < float(report['baseline_nrmse_now_1'])
+
+
+def test_auto_modal_table_failure_is_counted_and_reported(monkeypatch):
+    """A selection job whose modal table fails still adopts its selection and says why."""
+    from ship_dmd_forecast.auto import AutoForecaster
+
+    def failing(self, wave=1):
+        """Stand in for a modal table that cannot be computed."""
+        raise np.linalg.LinAlgError('eigenvalues did not converge')
+
+    monkeypatch.setattr(AutoForecaster, 'modes', failing)
+    engine = make(method='auto', history_waves=16, now=1, interval_level=0.9)
+    results, errors = [], []
+    for kind, stamp, fields in messages(0.0, 50.0, 2.0):
+        engine.push(kind, stamp, fields, on_forecast=results.append)
+        if engine.last_error:
+            errors.append(engine.last_error)
+    assert len(results) >= 5                   # forecasting goes on
+    assert engine.modes() is None
+    assert errors and all(e == 'modal table failed: eigenvalues did not converge'
+                          for e in errors)
+    assert int(values(engine.status())['modes_failures']) >= 1

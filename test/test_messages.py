@@ -98,3 +98,19 @@ def test_joint_state_without_rudder_raises_value_error():
     raw = serialize_message(_joints(np.random.default_rng(4), ['propeller', 'fin']))
     with pytest.raises(ValueError, match='rudder'):
         fields_from_cdr('rudder', raw)
+
+
+def test_layout_is_worked_out_again_when_the_frame_ids_change():
+    # alternating frame ids of different lengths, and a truncated message after a layout was
+    # kept: every answer equals full deserialization, the truncation is still caught
+    rng = np.random.default_rng(6)
+    msgs = [_odometry(rng, frame, child) for frame, child in
+            (('w', 'base'), ('w', 'base'), ('world', 'b'), ('w', 'base'), ('', 'base_link'))]
+    for msg in msgs:
+        raw = serialize_message(msg)
+        stamp, fields = fields_from_cdr('odometry', raw)
+        full = deserialize_message(raw, Odometry)
+        assert stamp == stamp_ns(full)
+        np.testing.assert_array_equal(fields, fields_from_message('odometry', full))
+    with pytest.raises(ValueError, match='truncated'):
+        fields_from_cdr('odometry', serialize_message(msgs[-1])[:-8])

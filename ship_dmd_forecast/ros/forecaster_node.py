@@ -100,7 +100,8 @@ from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 NODE_NAME = 'forecaster'
-_MESSAGE_TYPES = {'odometry': Odometry, 'rudder': JointState, 'propeller': WrenchStamped}
+#: ROS message type of each input kind.
+MESSAGE_TYPES = {'odometry': Odometry, 'rudder': JointState, 'propeller': WrenchStamped}
 _ROS_TYPES = {int: ParameterType.PARAMETER_INTEGER, float: ParameterType.PARAMETER_DOUBLE,
               bool: ParameterType.PARAMETER_BOOL, str: ParameterType.PARAMETER_STRING,
               tuple: ParameterType.PARAMETER_STRING_ARRAY}
@@ -133,7 +134,8 @@ def _with_range(described, parameter):
     return described
 
 
-def _qos(choice, depth):
+def qos_profile(choice, depth):
+    """Return the QoS profile of an ``input_qos``/``output_qos`` choice with ``depth``."""
     if choice == 'sensor_data':
         return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
                           reliability=ReliabilityPolicy.BEST_EFFORT,
@@ -260,7 +262,7 @@ class ForecasterNode(LifecycleNode):
             self._configure_error = str(error)
             self.get_logger().error(f'configure failed: {error}')
             return TransitionCallbackReturn.FAILURE
-        out_qos = _qos(config['output_qos'], 10)
+        out_qos = qos_profile(config['output_qos'], 10)
         self.pub_forecast = self.create_lifecycle_publisher(Float64MultiArray, '~/forecast',
                                                             out_qos)
         self.pub_trajectory = self.create_lifecycle_publisher(
@@ -362,7 +364,7 @@ class ForecasterNode(LifecycleNode):
     def _subscribe(self):
         config = self._config()
         qos_key = (config['input_qos'], config['qos_depth'])
-        qos = _qos(*qos_key)
+        qos = qos_profile(*qos_key)
         wanted = {kind: config[f'{kind}_topic'] for kind in self.engine.kinds}
         for kind, (topic, sub, key) in list(self._inputs.items()):
             if wanted.get(kind) != topic or key != qos_key:
@@ -370,7 +372,7 @@ class ForecasterNode(LifecycleNode):
                 del self._inputs[kind]
         for kind, topic in wanted.items():
             if kind not in self._inputs:
-                sub = self.create_subscription(_MESSAGE_TYPES[kind], topic,
+                sub = self.create_subscription(MESSAGE_TYPES[kind], topic,
                                                getattr(self, f'on_{kind}'), qos, raw=True)
                 self._inputs[kind] = (topic, sub, qos_key)
 
@@ -400,7 +402,7 @@ class ForecasterNode(LifecycleNode):
             try:
                 decoded = fields_from_cdr(kind, raw)
                 if decoded is None:     # another encapsulation: rclpy decodes it
-                    msg = deserialize_message(raw, _MESSAGE_TYPES[kind])
+                    msg = deserialize_message(raw, MESSAGE_TYPES[kind])
                     decoded = stamp_ns(msg), fields_from_message(kind, msg)
                 stamp, fields = decoded
             except (ValueError, AttributeError, TypeError, IndexError) as error:
