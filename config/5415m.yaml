@@ -14,6 +14,8 @@ forecaster:
     nts: 2
     now: 4
     samples_per_wave: 32
+    # a grid row is the mean of each input over its grid step, so every message counts
+    grid_sampling: 'mean'
     # mean encounter period 2 pi m0 / m1 at Fr 0.33, heading 300 deg (bags: 16.42 s)
     encounter_period: 16.42
     te_variable: 'pitch'

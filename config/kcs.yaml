@@ -15,6 +15,8 @@ forecaster:
     nts: 2
     now: 4
     samples_per_wave: 32
+    # a grid row is the mean of each input over its grid step, so every message counts
+    grid_sampling: 'mean'
     # mean encounter period over the turn; it varies from about 0.95 s to 1.65 s with
     # heading. 0 would track it online from the pitch up-crossings (see the README).
     encounter_period: 1.32

@@ -27,6 +27,7 @@ import math
 import re
 from typing import Optional, Tuple
 
+from ship_dmd_forecast.grid import SAMPLINGS
 from ship_dmd_forecast.variables import REGISTRY, resolve
 #: Grid steps per encounter wave: the paper's 32 samples per wave.
 SAMPLES_PER_WAVE = 32
@@ -238,6 +239,10 @@ PARAMETERS = (
        restarts='model'),
     _p('stabilize', bool, True, '', 'set positive growth rates to zero (paper)',
        restarts='model'),
+    _p('grid_sampling', str, 'mean', '',
+       'a grid row is the mean of each input over its grid step (mean: uses every message) '
+       'or the input interpolated at the row instant (interpolate)',
+       choices=SAMPLINGS, restarts='grid'),
     _p('max_gap_s', float, 0.0, 's',
        'longest accepted interval between two messages of a topic; beyond it the grid '
        f'resets. 0 = {MAX_GAP_STEPS} grid steps', low=0.0, restarts='grid'),

@@ -22,9 +22,15 @@ The first forecast of a grid segment waits for the first job, one wave. ``backgr
 (the node) runs the jobs in one worker thread (numpy and LAPACK release the GIL); with the
 default ``False`` they run at once in the caller, after the refit's callbacks, so offline
 use and the tests see the same schedule and the same numbers, deterministically.
+
+The cyclic garbage collector is off from the start of a refit to the return of its
+``on_forecast`` callback: a full collection walks every tracked object of a ROS process
+(about 65 000, 30-70 ms measured) and, started by an allocation inside a refit, would add
+that to its latency; the deferred collection runs at the next allocation after it.
 """
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
+import gc
 import math
 import time
 
@@ -299,7 +305,8 @@ class ForecastEngine:
         # with an estimated T_e the gap limit follows dt; start from a generous bound
         self.grid = GridResampler(c['variables'], dt, capacity=self.window_length,
                                   max_gap_s=max_gap_s(c, dt or 1.0),
-                                  te_variable=c['te_variable'], estimator=estimator)
+                                  te_variable=c['te_variable'], estimator=estimator,
+                                  sampling=c['grid_sampling'])
         if counters is not None:
             self.grid.rejected.update(counters[0])
             self.grid.resets.update(counters[1])
@@ -428,10 +435,16 @@ class ForecastEngine:
                 continue
             self._last_fit_segment = grid.segment
             self._last_fit_row = index
-            result = self._refit()
-            if result is not None:
-                if on_forecast is not None:
+            collecting = gc.isenabled()
+            gc.disable()            # a full collection is deferred past the publication
+            try:
+                result = self._refit()
+                if result is not None and on_forecast is not None:
                     on_forecast(result)
+            finally:
+                if collecting:
+                    gc.enable()
+            if result is not None:
                 if on_modes is not None:
                     table = self.modes()
                     if table is not None:

@@ -12,10 +12,27 @@ How a grid row is made
 Each accepted message is reduced to the state variables of its input kind
 (:mod:`ship_dmd_forecast.variables`); wrapping angles (yaw) are unwrapped against the
 previous message of the same topic. The grid instants are ``t_k = t_0 + k dt`` (integer
-nanoseconds, ``dt = T_e / samples_per_wave``), with ``t_0`` the latest first stamp over the
-required topics. Row ``k`` is made only once EVERY required topic has a message stamped at
-or after ``t_k``; each topic's value is then the linear interpolation in header-stamp time
-between its two messages bracketing ``t_k``.
+nanoseconds, ``dt = T_e / samples_per_wave``). Each topic's messages are joined linearly in
+header-stamp time, and row ``k`` holds, per ``sampling``:
+
+- ``'mean'`` (the default): the mean of that line over the grid step centred on ``t_k``,
+  ``[t_k - dt/2, t_k + dt/2]`` (the integral of the linear interpolant over the step,
+  divided by ``dt``). Reason: the inputs are sampled faster than the grid (5415M odometry
+  20 Hz against a 0.51 s step, KCS 100 Hz against 0.041 s), and a point interpolation
+  uses two messages per step and discards the others; the mean uses every message, so
+  white sensor noise falls by about the square root of the messages per step (3x for
+  5415M), while a wave component at the encounter frequency is scaled by
+  ``sinc(pi / samples_per_wave)``, 0.998 at 32 samples per wave, and the grid stays
+  centred on ``t_k`` (no lag). Measured with ``bench/bench_auto.py`` (40 windows, seeds
+  12 and 13; seed 11 with 30), auto's median NRMSE on the noisy 5415M bag at NOW = 1:
+  0.370 -> 0.353, 0.398 -> 0.374, 0.425 -> 0.404; NOW = 2: 0.585 -> 0.554, 0.600 -> 0.592,
+  0.599 -> 0.563; NOW = 4: 0.806 -> 0.820, 0.878 -> 0.865, 0.841 -> 0.866 (mixed); the
+  clean bag within 0.01 everywhere. Row ``k`` is made once every required topic has a
+  message at or after ``t_k + dt/2``, half a step later than a point sample; ``t_0`` is
+  the latest first stamp over the required topics plus half a step.
+- ``'interpolate'``: the line's value at ``t_k``, i.e. the linear interpolation between
+  the two messages bracketing ``t_k``; row ``k`` is made once every topic has a message at
+  or after ``t_k``, and ``t_0`` is the latest first stamp.
 
 What is rejected or reset (counted in :attr:`GridResampler.rejected` / ``resets``)
 -------------------------------------------------------------------------------------
@@ -49,6 +66,7 @@ error at 32 samples per wave is below (2 pi / 32)^2 / 8 = 0.5 %).
 """
 from collections import deque
 from dataclasses import dataclass, field
+import itertools
 import math
 from typing import Dict, Optional, Tuple
 
@@ -61,6 +79,8 @@ from ship_dmd_forecast.variables import KindExtractor, resolve
 REJECTIONS = ('malformed', 'nonfinite', 'absurd', 'duplicate', 'out_of_order')
 #: Reasons for a reset of the grid.
 RESETS = ('time_jump', 'gap', 'overflow')
+#: How a grid row is made from a topic's messages (see the module documentation).
+SAMPLINGS = ('mean', 'interpolate')
 
 _TWO_PI = 2.0 * math.pi
 
@@ -136,6 +156,21 @@ class GridRing:
         return ring
 
 
+def _interval_mean(samples, lo, hi):
+    """Return the mean over ``[lo, hi]`` [ns] of the line joining ``samples`` (t, values)."""
+    total = 0.0
+    t_a, v_a = samples[0]
+    for t_b, v_b in itertools.islice(samples, 1, None):
+        if t_a >= hi:
+            break
+        a, b = max(t_a, lo), min(t_b, hi)
+        if b > a:
+            slope = (v_b - v_a) / (t_b - t_a)
+            total = total + (b - a) * (2.0 * v_a + slope * ((a - t_a) + (b - t_a)))
+        t_a, v_a = t_b, v_b
+    return total / (2.0 * (hi - lo))
+
+
 class _Topic:
     """Queue and bookkeeping of one input kind."""
 
@@ -178,6 +213,8 @@ class GridResampler:
         Estimator to feed; a default one is made when ``te_variable`` is given.
     queue_length : int
         Messages kept per topic while waiting for the slowest topic.
+    sampling : {'mean', 'interpolate'}
+        How a row is made from a topic's messages (module documentation).
 
     Attributes
     ----------
@@ -200,11 +237,14 @@ class GridResampler:
     """
 
     def __init__(self, variables, dt, capacity, max_gap_s, te_variable=None, estimator=None,
-                 queue_length=4096):
+                 queue_length=4096, sampling='mean'):
         """Set up; see the class documentation for the parameters."""
         variables = resolve(variables)
         if not max_gap_s > 0.0:
             raise ValueError(f'max_gap_s must be > 0, got {max_gap_s}')
+        if sampling not in SAMPLINGS:
+            raise ValueError(f'sampling must be one of {list(SAMPLINGS)}, got {sampling!r}')
+        self.sampling = sampling
         self.names = tuple(v.name for v in variables)
         self.n = len(variables)
         self.max_gap_ns = int(round(max_gap_s * NS))
@@ -385,25 +425,35 @@ class GridResampler:
         if self._dt_ns is None:
             return False
         topics = self.topics.values()
+        mean = self.sampling == 'mean'
         if self._t0 is None:
             if any(not t.samples for t in topics):
                 return False
             self._t0 = max(t.samples[0][0] for t in topics)
+            if mean:
+                self._t0 += int(math.ceil(self._dt_ns / 2.0))
             self.rows = 0
         stamp = self._t0 + int(round(self.rows * self._dt_ns))
+        if mean:        # the step [lo, hi] around the row; hi is the next row's lo
+            lo = self._t0 + int(round((self.rows - 0.5) * self._dt_ns))
+            hi = self._t0 + int(round((self.rows + 0.5) * self._dt_ns))
+        else:
+            lo = hi = stamp
         for topic in topics:
-            if topic.last_stamp is None or topic.last_stamp < stamp:
+            if topic.last_stamp is None or topic.last_stamp < hi:
                 return False
         row = self._row
         for topic in topics:
             samples = topic.samples
-            while len(samples) >= 2 and samples[1][0] <= stamp:
+            while len(samples) >= 2 and samples[1][0] <= lo:
                 samples.popleft()
             t_a, v_a = samples[0]
-            if t_a > stamp:
+            if t_a > lo:
                 self.reset('overflow')
                 return False
-            if t_a == stamp:
+            if mean:
+                row[topic.columns] = _interval_mean(samples, lo, hi)
+            elif t_a == stamp:
                 row[topic.columns] = v_a
             else:
                 t_b, v_b = samples[1]
@@ -453,7 +503,7 @@ class GridSeries:
     encounter_period: Optional[float] = None
 
 
-def resample_topics(topics, variables, dt, max_gap_s):
+def resample_topics(topics, variables, dt, max_gap_s, sampling='mean'):
     """
     Resample per-kind message arrays onto the grid with :class:`GridResampler`.
 
@@ -470,13 +520,16 @@ def resample_topics(topics, variables, dt, max_gap_s):
         Grid step [s].
     max_gap_s : float
         See :class:`GridResampler`.
+    sampling : {'mean', 'interpolate'}
+        See :class:`GridResampler`.
 
     Returns
     -------
     GridSeries
 
     """
-    resampler = GridResampler(variables, dt, capacity=1, max_gap_s=max_gap_s)
+    resampler = GridResampler(variables, dt, capacity=1, max_gap_s=max_gap_s,
+                              sampling=sampling)
     missing = [k for k in resampler.kinds if k not in topics]
     if missing:
         raise ValueError(f'no messages of kind(s) {missing}, needed by {list(variables)}')

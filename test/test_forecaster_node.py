@@ -232,7 +232,10 @@ def test_forecasts_equal_the_offline_core(ros_context, synthetic_bag):
         _check_against_offline(node, synthetic_bag, 2.0, niw=8, nde=2, nts=2, now=4)
         # the window buffer was allocated once and the topic queues stay short
         assert node.engine.grid.ring is ring and ring._values.ctypes.data == storage
-        assert all(len(t.samples) <= 3 for t in node.engine.grid.topics.values())
+        # (a step mean keeps the messages of one grid step, 50 Hz x 1/16 s, plus the one
+        # before it and those that arrived while another topic was awaited)
+        bound = int(np.ceil(50.0 * 2.0 / 32)) + 3
+        assert all(len(t.samples) <= bound for t in node.engine.grid.topics.values())
         status, values = diagnostics_values(node)
         assert status.level == b'\x00', status.message
         assert int(values['forecasts_published']) == len(node.pub_forecast.messages)

@@ -52,11 +52,13 @@ def _two_topics(rng, heave, rudder, start=0.0, stop=20.0):
     return messages, odo, rud
 
 
-def test_linear_signals_are_reproduced_exactly():
-    """Linear signals are reproduced exactly."""
+@pytest.mark.parametrize('sampling', ['mean', 'interpolate'])
+def test_linear_signals_are_reproduced_exactly(sampling):
+    """Linear signals are reproduced exactly (a step mean of a line is its centre value)."""
     rng = np.random.default_rng(0)
     messages, _, _ = _two_topics(rng, lambda t: 0.5 - 0.2 * t, lambda t: 0.01 * t)
-    grid = GridResampler(['heave', 'rudder'], dt=0.05, capacity=64, max_gap_s=0.5)
+    grid = GridResampler(['heave', 'rudder'], dt=0.05, capacity=64, max_gap_s=0.5,
+                         sampling=sampling)
     rows = _feed(grid, messages)
     assert len(rows) > 300
     stamps = np.array([r[0] for r in rows])
@@ -73,7 +75,8 @@ def test_rows_match_independent_interpolation():
     messages, odo, rud = _two_topics(rng, np.sin, lambda t: 0.3 * np.cos(0.7 * t))
     topics = {'odometry': (odo, np.array([m[2] for m in messages if m[0] == 'odometry'])),
               'rudder': (rud, np.array([m[2] for m in messages if m[0] == 'rudder']))}
-    series = resample_topics(topics, ['heave', 'rudder'], dt=0.1, max_gap_s=0.5)
+    series = resample_topics(topics, ['heave', 'rudder'], dt=0.1, max_gap_s=0.5,
+                             sampling='interpolate')
     t0 = max(odo[0], rud[0])
     k = np.arange(series.values.shape[0])
     expected_stamps = t0 + np.round(k * 0.1 * NS).astype(np.int64)
@@ -86,22 +89,86 @@ def test_rows_match_independent_interpolation():
     np.testing.assert_allclose(series.values, np.column_stack([heave, rudder]), atol=1e-12)
 
 
-def test_grid_waits_for_the_slowest_topic():
-    """Grid waits for the slowest topic."""
-    grid = GridResampler(['heave', 'rudder'], dt=0.1, capacity=8, max_gap_s=1.0)
+def _step_means(stamps, values, centres, dt_ns):
+    """
+    Mean over ``[c - dt/2, c + dt/2]`` of the line joining (stamps, values), per centre.
+
+    Independent of the resampler: the exact integral of the piecewise-linear interpolant,
+    a cumulative trapezoid at the samples plus the partial segment, evaluated at each edge.
+    """
+    s = (stamps - stamps[0]).astype(float)
+    h = np.diff(s)
+    cumulative = np.concatenate([[0.0], np.cumsum(h * (values[1:] + values[:-1]) / 2.0)])
+
+    def integral(t):
+        i = np.clip(np.searchsorted(s, t, side='right') - 1, 0, len(s) - 2)
+        tau = t - s[i]
+        return cumulative[i] + values[i] * tau + (values[i + 1] - values[i]) * tau ** 2 / (
+            2.0 * h[i])
+
+    c = (centres - stamps[0]).astype(float)
+    lo = c + np.round(-0.5 * dt_ns)
+    hi = c + np.round(0.5 * dt_ns)
+    return (integral(hi) - integral(lo)) / (hi - lo)
+
+
+def test_step_means_match_an_independent_integral():
+    """Mean rows equal the exact step integral of the interpolant, centred on the row."""
+    rng = np.random.default_rng(1)
+    messages, odo, rud = _two_topics(rng, np.sin, lambda t: 0.3 * np.cos(0.7 * t))
+    topics = {'odometry': (odo, np.array([m[2] for m in messages if m[0] == 'odometry'])),
+              'rudder': (rud, np.array([m[2] for m in messages if m[0] == 'rudder']))}
+    dt_ns = 0.1 * NS
+    series = resample_topics(topics, ['heave', 'rudder'], dt=0.1, max_gap_s=0.5)
+    t0 = max(odo[0], rud[0]) + int(np.ceil(dt_ns / 2))
+    k = np.arange(series.values.shape[0])
+    np.testing.assert_array_equal(series.stamps_ns, t0 + np.round(k * dt_ns).astype(np.int64))
+    # the last row's step ends within the data of both topics, the next one's would not
+    last_end = series.stamps_ns[-1] + dt_ns / 2
+    assert last_end <= min(odo[-1], rud[-1]) < last_end + dt_ns
+    heave = _step_means(odo, np.sin(odo / NS), series.stamps_ns, dt_ns)
+    rudder = _step_means(rud, 0.3 * np.cos(0.7 * rud / NS), series.stamps_ns, dt_ns)
+    np.testing.assert_allclose(series.values, np.column_stack([heave, rudder]), atol=1e-12)
+
+
+def test_step_mean_cuts_white_noise():
+    """White noise at 20 Hz on a 0.5 s grid: the mean keeps ~sqrt(1 / 10) of its deviation."""
+    rng = np.random.default_rng(3)
+    odo = np.round(np.arange(0.0, 1000.0, 0.05) * NS).astype(np.int64)
+    noise = rng.standard_normal(odo.size)
+    fields = np.array([_odometry(s / NS, heave=v) for s, v in zip(odo, noise)])
+    rows = {}
+    for sampling in ('mean', 'interpolate'):
+        rows[sampling] = resample_topics({'odometry': (odo, fields)}, ['heave'], dt=0.5,
+                                         max_gap_s=0.5, sampling=sampling).values[:, 0]
+    # a step spans 10 message intervals; the trapezoid weights of its mean give a variance
+    # of (10 - 1/2) / 10^2 of the noise's
+    assert rows['mean'].std() == pytest.approx(np.sqrt(9.5) / 10, rel=0.05)
+    assert rows['interpolate'].std() == pytest.approx(1.0, rel=0.05)
+
+
+@pytest.mark.parametrize('sampling, first_last, first_rows, last', [
+    # a point row at t needs data at t; rudder has data up to 0.5 s only
+    ('interpolate', NS // 2, 6, 29 * NS // 10),
+    # a mean row at t needs data up to t + dt/2: rows at 0.05, ..., 0.45 s, then to 2.85 s
+    ('mean', 45 * NS // 100, 5, 285 * NS // 100)])
+def test_grid_waits_for_the_slowest_topic(sampling, first_last, first_rows, last):
+    """Grid waits for the slowest topic (to the end of the row's step for a mean)."""
+    grid = GridResampler(['heave', 'rudder'], dt=0.1, capacity=8,
+                         max_gap_s=1.0, sampling=sampling)
     for i in range(101):
         grid.push('odometry', i * NS // 20, _odometry(i / 20))
     for i in range(6):
         grid.push('rudder', i * NS // 10, np.array([0.0]))
     while grid.step():
         pass
-    assert grid.ring.last()[0] == NS // 2      # rudder has data up to 0.5 s only
-    assert grid.rows == 6
+    assert grid.ring.last()[0] == first_last
+    assert grid.rows == first_rows
     for i in range(6, 30):
         grid.push('rudder', i * NS // 10, np.array([0.0]))
     while grid.step():
         pass
-    assert grid.ring.last()[0] == 29 * NS // 10
+    assert grid.ring.last()[0] == last
 
 
 def test_yaw_is_unwrapped_over_many_turns():
@@ -110,7 +177,8 @@ def test_yaw_is_unwrapped_over_many_turns():
     odo = _stamps(rng, 0.0, 120.0, 20.0)
     rate = -0.4   # rad/s, a starboard turn: 7.6 circles in 120 s
     messages = [('odometry', s, _odometry(s / NS, yaw=rate * s / NS)) for s in odo]
-    grid = GridResampler(['yaw', 'surge'], dt=0.25, capacity=16, max_gap_s=0.5)
+    grid = GridResampler(['yaw', 'surge'], dt=0.25, capacity=16,
+                         max_gap_s=0.5, sampling='interpolate')
     rows = _feed(grid, messages)
     t = np.array([r[0] for r in rows]) / NS
     yaw = np.array([r[1][0] for r in rows])
@@ -120,7 +188,8 @@ def test_yaw_is_unwrapped_over_many_turns():
 
 def test_bad_samples_are_rejected_counted_and_never_reach_the_grid():
     """Bad samples are rejected counted and never reach the grid."""
-    grid = GridResampler(['heave', 'roll'], dt=0.1, capacity=32, max_gap_s=0.5)
+    grid = GridResampler(['heave', 'roll'], dt=0.1, capacity=32,
+                         max_gap_s=0.5, sampling='interpolate')
     good = [i * NS // 20 for i in range(200)]
     rejected = {}
     for i, s in enumerate(good):
@@ -155,7 +224,8 @@ def test_gap_resets_and_no_row_spans_it():
     after, _, _ = _two_topics(rng, np.sin, np.cos, 13.0, 25.0)
     # the rudder goes silent from 10 s to 13 s; odometry goes on
     odo_gap = [('odometry', s, _odometry(s / NS)) for s in _stamps(rng, 10.0, 13.0, 20.0)]
-    grid = GridResampler(['heave', 'rudder'], dt=0.1, capacity=32, max_gap_s=0.5)
+    grid = GridResampler(['heave', 'rudder'], dt=0.1, capacity=32,
+                         max_gap_s=0.5, sampling='interpolate')
     rows = _feed(grid, before + odo_gap + [m for m in after if m[0] == 'rudder'] +
                  [m for m in after if m[0] == 'odometry'])
     assert grid.resets['gap'] == 1
@@ -173,7 +243,8 @@ def test_time_jump_back_resets_like_a_looped_bag():
     rng = np.random.default_rng(4)
     first, _, _ = _two_topics(rng, np.sin, np.cos, 100.0, 110.0)
     second, _, _ = _two_topics(rng, np.sin, np.cos, 100.0, 110.0)
-    grid = GridResampler(['heave', 'rudder'], dt=0.1, capacity=32, max_gap_s=0.5)
+    grid = GridResampler(['heave', 'rudder'], dt=0.1, capacity=32,
+                         max_gap_s=0.5, sampling='interpolate')
     rows = _feed(grid, first)
     rows += _feed(grid, second)
     assert grid.resets['time_jump'] == 1
@@ -184,6 +255,7 @@ def test_time_jump_back_resets_like_a_looped_bag():
 def test_overflow_of_a_fast_topic_resets():
     """Overflow of a fast topic resets."""
     grid = GridResampler(['heave', 'rudder'], dt=0.1, capacity=8, max_gap_s=1.0,
+                         sampling='interpolate',
                          queue_length=16)
     for i in range(21):
         if i % 2 == 0:
@@ -220,7 +292,8 @@ def test_ring_window_is_contiguous_and_allocation_free():
 
 def test_set_dt_reinterpolates_the_buffer():
     """Set dt reinterpolates the buffer."""
-    grid = GridResampler(['heave'], dt=0.1, capacity=50, max_gap_s=1.0)
+    grid = GridResampler(['heave'], dt=0.1, capacity=50,
+                         max_gap_s=1.0, sampling='interpolate')
     for i in range(200):
         grid.push('odometry', i * NS // 20, _odometry(i / 20, heave=2.0 + 0.3 * i / 20))
         while grid.step():
@@ -264,7 +337,8 @@ def test_whole_record_encounter_period():
 
 def test_grid_feeds_the_estimator_from_raw_messages():
     """Grid feeds the estimator from raw messages."""
-    grid = GridResampler(['heave'], dt=None, capacity=8, max_gap_s=1.0, te_variable='pitch')
+    grid = GridResampler(['heave'], dt=None, capacity=8, max_gap_s=1.0, te_variable='pitch',
+                         sampling='interpolate')
     for i in range(2000):
         t = i / 50.0
         pitch = 0.05 * np.sin(2 * np.pi * t / 2.5)
@@ -300,7 +374,8 @@ def test_resample_bag_on_the_committed_bag():
     """Resample bag on the committed bag."""
     from ship_dmd_forecast.bagio.reader import read_bag
     names = ['surge', 'sway', 'heave', 'roll', 'pitch', 'yaw', 'rudder']
-    series = resample_bag(BAGS / '5415m_short', names, samples_per_wave=32)
+    series = resample_bag(BAGS / '5415m_short', names, samples_per_wave=32,
+                          sampling='interpolate')
     bag = read_bag(BAGS / '5415m_short')
     assert series.names == tuple(names)
     assert series.encounter_period == bag.metadata['run']['mean_encounter_period_s']
@@ -314,3 +389,7 @@ def test_resample_bag_on_the_committed_bag():
     heave = np.interp(series.stamps_ns.astype(float), odo.stamps_ns.astype(float),
                       odo.column('z'))
     np.testing.assert_allclose(series.values[:, 2], heave, atol=1e-9)
+    # the default grid: heave is the step mean of z
+    means = resample_bag(BAGS / '5415m_short', names, samples_per_wave=32)
+    heave = _step_means(odo.stamps_ns, odo.column('z'), means.stamps_ns, means.dt * NS)
+    np.testing.assert_allclose(means.values[:, 2], heave, atol=1e-9)

@@ -18,7 +18,7 @@ from ship_dmd_forecast.variables import KindExtractor, resolve
 
 
 def resample_bag(bag_path, variables, samples_per_wave=SAMPLES_PER_WAVE, encounter_period_s=None,
-                 max_gap_s=None, te_variable=TE_VARIABLE, topic_names=None):
+                 max_gap_s=None, te_variable=TE_VARIABLE, topic_names=None, sampling='mean'):
     """
     Read a bag and resample it onto the DMD grid exactly as the forecaster node does.
 
@@ -43,6 +43,9 @@ def resample_bag(bag_path, variables, samples_per_wave=SAMPLES_PER_WAVE, encount
     topic_names : dict, optional
         ``kind -> topic`` when the bag does not use the default names of
         :data:`ship_dmd_forecast.messages.TOPICS`.
+    sampling : {'mean', 'interpolate'}
+        How a grid row is made (:class:`ship_dmd_forecast.grid.GridResampler`; the
+        node's ``grid_sampling``).
 
     Returns
     -------
@@ -69,6 +72,6 @@ def resample_bag(bag_path, variables, samples_per_wave=SAMPLES_PER_WAVE, encount
         raise ValueError('need encounter_period_s > 0 and samples_per_wave >= 1')
     dt = encounter_period_s / samples_per_wave
     series = resample_topics(topics, variables, dt,
-                             max_gap_s_of({'max_gap_s': max_gap_s}, dt))
+                             max_gap_s_of({'max_gap_s': max_gap_s}, dt), sampling=sampling)
     series.encounter_period = float(encounter_period_s)
     return series

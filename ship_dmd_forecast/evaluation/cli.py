@@ -158,6 +158,8 @@ def load_bag(path, config, samples_per_wave=None):
         kwargs['max_gap_s'] = float(config['max_gap_s'])
     if config.get('te_variable'):
         kwargs['te_variable'] = config['te_variable']
+    if config.get('grid_sampling'):
+        kwargs['sampling'] = config['grid_sampling']
     try:
         grid = resample_bag(path, config['variables'], samples_per_wave=spw,
                             encounter_period_s=config.get('encounter_period'), **kwargs)
