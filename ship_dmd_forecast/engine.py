@@ -146,9 +146,12 @@ class _Job:
 
 
 def _finite_modes(model):
-    """Return the finite rows of ``model``'s modal table ``(k, 3)``."""
-    table = np.asarray(model.modes().as_array(), dtype=float)
-    return table[np.all(np.isfinite(table), axis=1)]
+    """Return ``(table, error)``: the finite rows ``(k, 3)`` of the modal table, or None, why."""
+    try:
+        table = np.asarray(model.modes().as_array(), dtype=float)
+    except (ValueError, np.linalg.LinAlgError) as error:
+        return None, f'modal table failed: {error}'
+    return table[np.all(np.isfinite(table), axis=1)], None
 
 
 def _selection_job(model, window, dt, with_modes):
@@ -162,10 +165,7 @@ def _selection_job(model, window, dt, with_modes):
     if not with_modes:
         return model, None, 0.0, None
     start = time.thread_time()
-    try:
-        table, error = _finite_modes(model), None
-    except (ValueError, np.linalg.LinAlgError) as failure:
-        table, error = None, f'modal table failed: {failure}'
+    table, error = _finite_modes(model)
     return model, table, time.thread_time() - start, error
 
 
@@ -477,12 +477,11 @@ class ForecastEngine:
         """
         if self.config['method'] == 'auto':
             return self._modes_table
-        try:
-            return _finite_modes(self.model)
-        except (ValueError, np.linalg.LinAlgError) as error:
+        table, error = _finite_modes(self.model)
+        if error is not None:
             self.modes_failures += 1
-            self.last_error = f'modal table failed: {error}'
-            return None
+            self.last_error = error
+        return table
 
     def _follow_estimate(self):
         estimate = self.grid.estimator.period
