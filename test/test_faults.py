@@ -190,13 +190,18 @@ def test_unknown_and_mistyped_topics(tmp_path, capsys):
 
 # --- processes ------------------------------------------------------------------------------
 
-def _start_pipeline(procs, rate, loop=True, clock=False, duration=None):
-    """Start forecaster (kcs) and a replay of kcs_short."""
+def _start_forecaster(procs, clock=False):
+    """Start the forecaster (kcs, paper) with reliable inputs, so that no message is lost."""
     sim = ['-p', 'use_sim_time:=true'] if clock else []
     procs.start('forecaster', ros2_run('forecaster', '--ros-args', '--params-file',
                                        share('config', 'kcs.yaml'), '-p', 'method:=paper',
                                        '-p', 'input_qos:=reliable', '-p', 'qos_depth:=1000',
                                        *sim))
+
+
+def _start_pipeline(procs, rate, loop=True, clock=False, duration=None):
+    """Start forecaster (kcs) and a replay of kcs_short."""
+    _start_forecaster(procs, clock)
     args = [str(BAGS['kcs_short']), '--rate', str(rate), '--topics', '/ship/odometry',
             '/ship/propeller', '--wait-subscribers', '15']
     args += ['--loop'] if loop else []
@@ -375,11 +380,12 @@ def test_forecaster_killed_and_restarted_while_replay_goes_on(tmp_path):
             assert len(probe.seen) == before           # nobody forecasts meanwhile
             assert replay.poll() is None
             procs.procs['forecaster_a'] = procs.procs.pop('forecaster')
-            procs.start('forecaster', ros2_run('forecaster', '--ros-args', '--params-file',
-                                               share('config', 'kcs.yaml'), '-p',
-                                               'method:=paper'))
+            # the same inputs as the killed one: best-effort inputs on a loaded machine can
+            # lose enough messages for a gap reset at every loop, and it never warms up
+            _start_forecaster(procs)
             probe.spin_for(60.0, until=lambda: len(probe.seen) >= before + 3)
             assert replay.poll() is None, procs.log('replay')
+            assert len(probe.seen) >= before + 3, procs.log('forecaster')
             assert procs.stop('replay', signal.SIGTERM) == 0
             assert procs.stop('forecaster', signal.SIGTERM) == 0, procs.log('forecaster')
     finally:
