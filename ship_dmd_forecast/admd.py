@@ -53,7 +53,10 @@ Measured against the full route on the committed bags (fit + 128 steps, every se
 kind): largest relative differences 4e-8 with ``'paper'`` and ``'clip'`` and 1e-5 with
 ``'none'`` (unstabilised growing modes), in every window of the order of what the full
 route itself moves when its input is perturbed by 1e-15 relative (these records have
-``cond(X^)`` 1e5 to 1e9); on noisy data (``cond(X^) ~ 1e2``) 1e-12.
+``cond(X^)`` 1e5 to 1e9); on noisy data (``cond(X^) ~ 1e2``) 1e-12. Wide windows as
+recurrences (below; KCS, 60 windows of each of nine wide setups): up to 2.4e-7 with
+``'paper'`` and 1.1e-7 with ``'clip'``, where the full route moves by up to 2.3e-6 under
+the same 1e-15 perturbation.
 
 * *No eigenvalue moved: forecast by recursion.* With ``stabilize='none'``, ``'clip'`` with
   ``max_growth = inf``, or ``'paper'``/``'clip'`` when every ``|lambda| <= 1``, the modal
@@ -98,6 +101,14 @@ route itself moves when its input is perturbed by 1e-15 relative (these records 
   operator up to an orthogonal similarity, and ``b = W^-1 R e_r`` replaces the
   pseudo-inverse of the modes (:func:`_regress_wide`). Rank-deficient windows, vanishing
   exact modes (``lambda = 0``), and every window with ``rank`` or ``ridge`` keep the SVD.
+* *Wide windows as scalar recurrences.* There, ``A~`` is similar to the companion matrix of
+  ``c = X^+ x_m``, and the forecast ``A^j x_m`` is the recurrence
+  ``x_t = sum_i c_i x_(t-r-1+i)`` of the physical rows (:func:`_wide_recurrences`): the
+  eigenvalues of the companion without vectors decide which are moved, and only the moved
+  modes are formed, in closed form, as corrections of the recurrence (as for a delay
+  layout). The modal table, defective moved eigenvalues and, at forecast time,
+  ``|lambda|^steps > 1e4`` take the QR basis. KCS, NIW 4, NTS 16 (127 snapshots, 187
+  states, 60 windows, one BLAS thread): 16 ms per window against 23 ms.
 * *The node's refit* (:meth:`ADMD.fit`, one window) takes the shortest route when it
   applies (:func:`_fit_window`): a delay layout built as one zero-copy strided view of
   the standardised window, the normal equations, ``geev`` without vectors called
@@ -342,6 +353,7 @@ class _Fit:
     gram_share: float = 0.0     # fraction of windows solved by the normal equations
     stabilize: str = 'paper'    # the mode, for a modal form computed at forecast time
     corrections: tuple = None   # moved modes of recursion windows, see _moved_modes
+    recurrences: tuple = None   # (windows, c (k, r)): wide windows, see _wide_recurrences
     well_conditioned: bool = False  # normal equations passed: doubling is accurate
 
 
@@ -606,18 +618,23 @@ def _regress(state, physical, options=None, modal=False, gram=True, shift=0):
     first (``eigvals``); eigenvectors are computed only where ``modal`` asks for them or a
     stabilisation moves an eigenvalue (for a delay layout, of the moved eigenvalues only,
     :func:`_moved_modes`), and the other windows keep ``A`` for the forecast by recursion.
-    Wide full-rank windows are solved in their QR basis (:func:`_regress_wide`).
-    Rank-deficient windows, and every window with a rank rule or a ridge, are solved in the
-    rank-``r`` SVD basis (exact DMD) with their modes: ``A = X' V_r F U_r*``, filter
-    factors ``F = S_r / (S_r^2 + ridge sigma_max^2)`` (``S_r^-1`` without ridge).
+    Wide full-rank windows become scalar recurrences (:func:`_wide_recurrences`), or, with
+    ``modal`` or a defective moved eigenvalue, are solved in their QR basis
+    (:func:`_regress_wide`). Rank-deficient windows, and every window with a rank rule or a
+    ridge, are solved in the rank-``r`` SVD basis (exact DMD) with their modes:
+    ``A = X' V_r F U_r*``, filter factors ``F = S_r / (S_r^2 + ridge sigma_max^2)``
+    (``S_r^-1`` without ridge).
 
     Returns
     -------
-    eigenvalues, amplitudes, modes, rank, operator, direct, gram_count, corrections
+    eigenvalues, amplitudes, modes, rank, operator, direct, gram_count, corrections, \
+    recurrences
         Padded eigenvalues (B, N) as fitted, modal coordinates (B, N), modes (B, N, N),
         retained ranks (B,), operators (B, N, N), where the forecast is by recursion
         with the operator (B,; modal data are zero there), how many windows the normal
-        equations solved, and the moved modes of recursion windows (:func:`_moved_modes`).
+        equations solved, the moved modes of recursion windows (:func:`_moved_modes`,
+        :func:`_wide_recurrences`) and the recurrence windows with their coefficients
+        (``(windows, c)`` or None; neither direct nor modal).
 
     """
     if options is None:
@@ -706,14 +723,28 @@ def _regress(state, physical, options=None, modal=False, gram=True, shift=0):
             direct[moved] = False
     else:
         corrections = None
+    recurrences = None
     if not tall and exact:
-        wide = _regress_wide(before, after, physical)
-        if wide is not None:
-            taken, lam, amp, vectors = wide
-            columns = lam.shape[1]
-            eigenvalues[taken, :columns], amplitudes[taken, :columns] = lam, amp
-            modes[taken, :, :columns], rank[taken] = vectors, columns
-            known[taken] = True
+        columns = before.shape[1]
+        wide = np.arange(batch)                     # windows for the modal QR route
+        if not modal:
+            moving = options.stabilize != 'none' and options.max_growth != np.inf
+            taken, lam, coefficients, corrections, wide = _wide_recurrences(
+                before, after, physical, moving)
+            if taken.size:
+                eigenvalues[taken, :columns], rank[taken] = lam, columns
+                known[taken] = True
+                recurrences = (taken, coefficients)
+                if corrections is not None:
+                    corrections = (taken[corrections[0]],) + corrections[1:]
+        if wide.size:
+            solved_wide = _regress_wide(before[wide], after[wide], physical)
+            if solved_wide is not None:
+                local, lam, amp, vectors = solved_wide
+                taken = wide[local]
+                eigenvalues[taken, :columns], amplitudes[taken, :columns] = lam, amp
+                modes[taken, :, :columns], rank[taken] = vectors, columns
+                known[taken] = True
     basis_route = np.flatnonzero(~known)
     if basis_route.size:
         sub = state[basis_route] if basis_route.size < batch else state
@@ -721,7 +752,16 @@ def _regress(state, physical, options=None, modal=False, gram=True, shift=0):
         eigenvalues[basis_route], amplitudes[basis_route] = lam, amp
         modes[basis_route], rank[basis_route] = vec, r
     gram_count = solved.size if tall and exact else 0
-    return eigenvalues, amplitudes, modes, rank, operator, direct, gram_count, corrections
+    return (eigenvalues, amplitudes, modes, rank, operator, direct, gram_count, corrections,
+            recurrences)
+
+
+def _without(parts, windows):
+    """Drop the entries of ``windows`` from a tuple of per-entry arrays led by windows."""
+    if parts is None:
+        return None
+    keep = ~np.isin(parts[0], windows)
+    return tuple(part[keep] for part in parts) if keep.any() else None
 
 
 def _merged(first, second):
@@ -733,21 +773,15 @@ def _merged(first, second):
     return tuple(np.concatenate(pair) for pair in zip(first, second))
 
 
-def _regress_wide(before, after, physical):
+def _wide_full_rank(before):
     """
-    Exact DMD of wide windows (``m - 1 < N``) of full column rank in the QR basis of ``X^``.
-
-    ``X^ = Q R`` (``N x r``, ``r = m - 1``) spans the same space as the SVD's ``U_r``, so
-    ``A~ = Q^T X' R^-1`` is the SVD-basis operator up to an orthogonal similarity: the same
-    eigenvalues, and exact modes ``Phi = X' R^-1 W``. As ``x_m = X' e_r = (X' R^-1) R e_r``,
-    the modal coordinates are ``b = W^-1 R e_r`` (scaled with the modes) instead of a
-    pseudo-inverse of ``Phi``. Windows not of full rank (by the pseudo-inverse rule) or with
-    a vanishing exact mode (``lambda = 0``) are left to the SVD basis.
+    Thin QR ``X^ = Q R`` of wide windows (``m - 1 < N``), kept where of full column rank.
 
     Returns
     -------
-    tuple or None
-        ``(windows, eigenvalues, amplitudes, modes)`` of the windows taken.
+    windows, orthonormal, triangular
+        The windows of full column rank by the pseudo-inverse rule, and their ``Q`` (k, N, r)
+        and ``R`` (k, r, r).
 
     """
     batch, columns, size = before.shape
@@ -758,10 +792,111 @@ def _regress_wide(before, after, physical):
         tolerance = max(size, columns) * np.finfo(float).eps * sigma[:, :1]
         sure[~sure] = np.count_nonzero(sigma > tolerance, axis=1) == columns
     windows = np.flatnonzero(sure)
+    group = slice(None) if windows.size == batch else windows
+    return windows, orthonormal[group], triangular[group]
+
+
+def _wide_recurrences(before, after, physical, moving):
+    """
+    Wide full-rank windows as the scalar recurrence that exact DMD is there, without ``eig``.
+
+    With ``X^ = Q R`` of full column rank ``r = m - 1``, ``X'`` is ``X^`` shifted by one
+    snapshot, ``X' = X^ S + x_m e_r^T`` (``S``: ones below the diagonal), so
+    ``R^-1 A~ R = X^+ X' = C = S + c e_r^T``, a companion matrix with ``c = X^+ x_m =
+    R^-1 Q^T x_m`` (the companion form of DMD, Rowley et al. 2009). The forecast
+    ``A^j x_m = X' C^(j-1) c`` is the order-``r`` recurrence
+    ``x_t = sum_i c_i x_(t-r-1+i)`` of the states, and of their physical rows alone
+    (:func:`_recurrence_forecast`). The eigenvalues are those of ``C`` (``geev`` without
+    vectors, on a matrix already Hessenberg). For a moved one (``|lambda| > 1``, with
+    ``moving``) the right eigenvector of ``C`` is ``w_r = 1``, ``w_i = (w_(i-1) + c_i) /
+    lambda`` (the division damps rounding) and the left one ``v_i = lambda^(i-r)``; the mode's
+    physical shape is ``X'_phys w`` and the coordinate of ``x_m`` is ``b = 1 / (v . w)``, so
+    the stabilised forecast is the recurrence plus the moved terms, as for
+    :func:`_moved_modes`. A window with a defective moved eigenvalue (``v . w = 0``: a
+    coordinate that is not finite) is returned as ``bad``, for :func:`_regress_wide`. The
+    cosine test of :func:`_moved_modes` does not carry over: in the basis of ``C`` the
+    cosines shrink with ``cond(R)`` (below 1e-4 in 59 of 60 KCS windows of NIW 4, NTS 16)
+    while the forecast stays accurate. Against evaluations in 40-60 digits (mpmath): the
+    worst window without stabilisation (NIW 4, NDE 4, NTS 16) had relative error 4e-8 by
+    this route and 0.17 by the modal form of :func:`_regress_wide`, whose modes cancel; the
+    worst with ``'paper'`` (NIW 4, NDE 2, NTS 16) 1.0e-7 against 2.1e-8, both below the
+    1.6e-7 that a 1e-15 relative perturbation of the input moves the full route there.
+
+    Returns
+    -------
+    windows, eigenvalues, coefficients, corrections, bad
+        The windows taken, their eigenvalues (k, r), ``c`` (k, r), the moved modes
+        ``(window, lambda, shape, b)`` (None if none) and the full-rank windows left out.
+
+    """
+    windows, orthonormal, triangular = _wide_full_rank(before)
+    if windows.size == 0:
+        return windows, None, None, None, windows
+    columns = before.shape[1]
+    last = np.swapaxes(orthonormal, 1, 2) @ after[windows, -1, :, None]          # Q^T x_m
+    coefficients = np.linalg.solve(triangular, last)[..., 0]                     # (k, r)
+    companion = np.zeros((windows.size, columns, columns))
+    companion[:, np.arange(1, columns), np.arange(columns - 1)] = 1.0
+    companion[:, :, -1] = coefficients
+    lam = _eigenvalues(companion)
+    moved = np.abs(lam) > 1.0 if moving else np.zeros(lam.shape, dtype=bool)
+    if not moved.any():
+        return windows, lam, coefficients, None, windows[:0]
+    local, column = np.nonzero(moved)
+    mu = lam[local, column]
+    right = np.empty((mu.size, columns), dtype=complex)
+    right[:, -1] = 1.0
+    previous = np.zeros(mu.size, dtype=complex)
+    for i in range(columns - 1):
+        previous = (previous + coefficients[local, i]) / mu
+        right[:, i] = previous
+    left = mu[:, None] ** (np.arange(1, columns + 1) - columns)
+    with np.errstate(divide='ignore', invalid='ignore'):
+        coordinates = 1.0 / np.einsum('mi,mi->m', left, right)
+    shapes = np.einsum('mi,min->mn', right, after[windows[local], :, :physical])
+    finite = np.isfinite(coordinates) & np.isfinite(shapes).all(axis=1)
+    bad = np.unique(local[~finite])
+    keep = ~np.isin(local, bad)
+    taken = ~np.isin(np.arange(windows.size), bad)
+    position = np.cumsum(taken) - 1                        # index among the windows taken
+    corrections = (position[local[keep]], mu[keep], shapes[keep], coordinates[keep])
+    return (windows[taken], lam[taken], coefficients[taken],
+            corrections if keep.any() else None, windows[bad])
+
+
+def _recurrence_forecast(coefficients, seeds, steps):
+    """Return ``x_t = sum_i c_i x_(t-r-1+i)``, ``steps`` values after ``seeds`` (k, r, n)."""
+    batch, columns, n = seeds.shape
+    out = np.empty((batch, columns + steps, n))
+    out[:, :columns] = seeds
+    weights = coefficients[:, None, :]
+    for j in range(steps):
+        np.matmul(weights, out[:, j:j + columns], out=out[:, columns + j:columns + j + 1])
+    return out[:, columns:]
+
+
+def _regress_wide(before, after, physical):
+    """
+    Exact DMD of wide windows (``m - 1 < N``) of full column rank in the QR basis of ``X^``.
+
+    ``X^ = Q R`` (``N x r``, ``r = m - 1``) spans the same space as the SVD's ``U_r``, so
+    ``A~ = Q^T X' R^-1`` is the SVD-basis operator up to an orthogonal similarity: the same
+    eigenvalues, and exact modes ``Phi = X' R^-1 W``. As ``x_m = X' e_r = (X' R^-1) R e_r``,
+    the modal coordinates are ``b = W^-1 R e_r`` (scaled with the modes) instead of a
+    pseudo-inverse of ``Phi``. Windows not of full rank (by the pseudo-inverse rule) or with
+    a vanishing exact mode (``lambda = 0``) are left to the SVD basis. This is the route of
+    the modal table; forecasts take :func:`_wide_recurrences`.
+
+    Returns
+    -------
+    tuple or None
+        ``(windows, eigenvalues, amplitudes, modes)`` of the windows taken.
+
+    """
+    windows, orthonormal, triangular = _wide_full_rank(before)
     if windows.size == 0:
         return None
-    group = slice(None) if windows.size == batch else windows
-    triangular, orthonormal = triangular[group], orthonormal[group]
+    group = slice(None) if windows.size == before.shape[0] else windows
     projected = np.swapaxes(np.linalg.solve(np.swapaxes(triangular, 1, 2), after[group]),
                             1, 2)                                # X' R^-1 (k, N, r)
     lam, reduced_vectors = np.linalg.eig(np.swapaxes(orthonormal, 1, 2) @ projected)
@@ -837,12 +972,13 @@ def _fit(x, dt, options, modal=False, gram=True):
     state, is_delay = _state(xs, dt, nde, nts, options.uses_delay_model, stride)
     # a pure-delay layout (lags 0..p): the forecast state shifts by one block per step
     shift = n if (nde == 0 and stride == 1) or is_delay else 0
-    eigenvalues, amplitudes, modes, rank, operator, direct, gram_count, corrections = _regress(
-        state, n, options, modal, gram, shift)
+    (eigenvalues, amplitudes, modes, rank, operator, direct, gram_count, corrections,
+     recurrences) = _regress(state, n, options, modal, gram, shift)
     if is_delay and np.any(rank < state.shape[-1]):
         # The identity needs a full-row-rank delay matrix: fit the degenerate windows (only)
         # with the paper's matrix, zero-padding everyone to its size.
         redo = np.flatnonzero(rank < state.shape[-1])
+        corrections, recurrences = _without(corrections, redo), _without(recurrences, redo)
         paper_state, _ = _state(xs[redo], dt, nde, nts, False, stride)
         size = paper_state.shape[-1]
         grow = size - state.shape[-1]
@@ -852,16 +988,19 @@ def _fit(x, dt, options, modal=False, gram=True):
         operator = np.pad(operator, ((0, 0), (0, grow), (0, grow)))
         state = np.pad(state, ((0, 0), (0, 0), (0, grow)))
         (eigenvalues[redo], amplitudes[redo], modes[redo], rank[redo], operator[redo],
-         direct[redo], _, redone) = _regress(paper_state, n, options, modal, gram)
+         direct[redo], _, redone, rewide) = _regress(paper_state, n, options, modal, gram)
         state[redo] = paper_state
         if redone is not None:
             corrections = _merged(corrections, (redo[redone[0]],) + redone[1:])
+        if rewide is not None:
+            recurrences = _merged(recurrences, (redo[rewide[0]],) + rewide[1:])
     if options.stabilize == 'paper':
         eigenvalues = eigenvalues / np.maximum(np.abs(eigenvalues), 1.0)   # Re(omega) <= 0
     return _Fit(mean=mean, scale=scale, eigenvalues=eigenvalues, amplitudes=amplitudes,
                 physical_modes=modes[:, :n], rank=rank, modes=modes, state=state,
                 operator=operator, direct=direct, gram_share=gram_count / x.shape[0],
-                stabilize=options.stabilize, corrections=corrections)
+                stabilize=options.stabilize, corrections=corrections,
+                recurrences=recurrences)
 
 
 def _fit_window(x, dt, options):
@@ -1023,6 +1162,14 @@ def _forecast(fit, steps, max_growth=None):
         index = np.flatnonzero(recurse)
         standardised[index] = _propagate(fit.operator[index], fit.state[index, -1], steps,
                                          n)
+    wide = np.zeros(batch, dtype=bool)
+    if fit.recurrences is not None:
+        index, coefficients = fit.recurrences
+        wide[index] = True
+        pending = ~done[index]
+        index = index[pending]
+        standardised[index] = _recurrence_forecast(coefficients[pending],
+                                                   fit.state[index, 1:, :n], steps)
     if corrections is not None and corrections[0].size:
         # the moved modes: replace lambda^j by the stabilised coordinate's power
         window, lam, shapes, coefficients = corrections
@@ -1034,7 +1181,7 @@ def _forecast(fit, steps, max_growth=None):
             target = np.cumprod(np.broadcast_to(unit[None, :], (steps, lam.size)), axis=0)
         delta = ((target - fitted) * coefficients)[:, :, None] * shapes[None, :, :]
         np.add.at(standardised, window, np.swapaxes(delta.real, 0, 1))
-    modal = ~fit.direct
+    modal = ~fit.direct & ~wide
     if modal.any():
         index = slice(None) if modal.all() else np.flatnonzero(modal)
         standardised[index] = _modal_forecast(fit.eigenvalues[index], fit.amplitudes[index],
@@ -1043,11 +1190,26 @@ def _forecast(fit, steps, max_growth=None):
 
 
 def _operator_modal_forecast(fit, windows, steps, max_growth):
-    """Return the paper's modal forecast of recursion windows, from a full ``eig`` of ``A``."""
+    """
+    Return the paper's modal forecast of recursion windows, from a full ``eig`` of ``A``.
+
+    Recurrence windows (:func:`_wide_recurrences`) have no operator: they take their
+    modes from the QR basis (:func:`_regress_wide`, or the SVD basis) of their state.
+    """
     n = fit.mean.shape[-1]
-    lam, vectors = np.linalg.eig(fit.operator[windows])
-    vectors = _unit_physical(vectors, n)
-    amplitudes = _amplitudes(vectors, fit.state[windows, -1])
+    wide = np.isin(windows, fit.recurrences[0]) if fit.recurrences is not None else \
+        np.zeros(windows.size, dtype=bool)
+    if wide.any() and not wide.all():          # both kinds (a delay model's refit windows)
+        out = np.empty((windows.size, steps, n))
+        for kind in (wide, ~wide):
+            out[kind] = _operator_modal_forecast(fit, windows[kind], steps, max_growth)
+        return out
+    if wide.all():
+        lam, amplitudes, vectors = _regress(fit.state[windows], n, modal=True)[:3]
+    else:
+        lam, vectors = np.linalg.eig(fit.operator[windows])
+        vectors = _unit_physical(vectors, n)
+        amplitudes = _amplitudes(vectors, fit.state[windows, -1])
     if fit.stabilize == 'paper':
         lam = lam / np.maximum(np.abs(lam), 1.0)
     return _modal_forecast(lam, amplitudes, vectors[:, :n], steps, max_growth)

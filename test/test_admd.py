@@ -166,6 +166,55 @@ def test_batch_equals_single_window_fits():
                                    rtol=1e-10, atol=1e-10)
 
 
+def _exact_dmd(window, nts):
+    """Textbook exact DMD (Tu et al. 2014) of the standardised Hankel state, by SVD and eig."""
+    mean = window[nts:].mean(axis=0)
+    scale = window[nts:].std(axis=0)
+    xs = (window - mean) / scale
+    states = np.array([np.concatenate([xs[k - lag] for lag in range(nts + 1)])
+                       for k in range(nts, len(window))]).T          # (N, m), x_k first
+    before, after = states[:, :-1], states[:, 1:]
+    u, s, vh = np.linalg.svd(before, full_matrices=False)
+    keep = s > max(before.shape) * np.finfo(float).eps * s[0]
+    u, s, vh = u[:, keep], s[keep], vh[keep]
+    reduced_map = after @ vh.T / s
+    lam, w = np.linalg.eig(u.T @ reduced_map)
+    modes = reduced_map @ w
+    amplitudes = np.linalg.lstsq(modes, states[:, -1], rcond=None)[0]
+    return lam, modes[:window.shape[1]], amplitudes, mean, scale
+
+
+def _exact_dmd_forecast(window, nts, steps, stabilize):
+    """Forecast of :func:`_exact_dmd`, ``lambda / |lambda|`` where ``|lambda| > 1`` if asked."""
+    lam, modes, amplitudes, mean, scale = _exact_dmd(window, nts)
+    if stabilize:
+        lam = lam / np.maximum(np.abs(lam), 1.0)
+    powers = lam[None, :] ** np.arange(1, steps + 1)[:, None]
+    return ((powers * amplitudes) @ modes.T).real * scale + mean
+
+
+@pytest.mark.parametrize('nts,steps', [(8, 64), (12, 96), (8, 32 * 24)])
+def test_wide_windows_equal_textbook_exact_dmd(nts, steps):
+    # one wave of 32 samples of 7 variables: r = 31 snapshots for N = 7 (nts + 1) states, so
+    # the fit is the companion recurrence; the longest horizon grows a moved mode past the
+    # recurrence's limit and takes the modal form of the QR basis
+    rng = np.random.default_rng(40 + nts)
+    window = _ship_like(rng, 32 + nts)
+    fit = admd_module._fit(window[None], 0.5, admd_module._options(
+        0, nts, 'paper', True, True, None, 0.0, 1, None))
+    assert fit.recurrences is not None and fit.corrections is not None
+    free = ADMD(0, nts, stabilize=False).fit(window, 0.5)
+    assert free.rank == 31 and np.any(np.abs(free.eigenvalues) > 1.0)   # some are moved
+    np.testing.assert_allclose(np.sort_complex(free.eigenvalues),
+                               np.sort_complex(_exact_dmd(window, nts)[0]), atol=1e-9)
+    scale = np.abs(window).max()
+    for stabilize in (True, False):
+        expected = _exact_dmd_forecast(window, nts, steps, stabilize)
+        ours = ADMD(0, nts, stabilize=stabilize).fit(window, 0.5).forecast(steps)
+        bound = scale if stabilize else np.abs(expected).max()
+        np.testing.assert_allclose(ours, expected, rtol=0, atol=1e-8 * bound)
+
+
 @pytest.mark.parametrize('waves', [1, 2])
 def test_svd_failure_falls_back_to_gesvd(monkeypatch, waves):
     # 1 wave: wide, rank-deficient augmented matrix (SVD basis); 2 waves: full-rank QR route
