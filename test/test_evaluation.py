@@ -269,7 +269,7 @@ def test_tidy_table_has_one_row_per_window_and_setup(tmp_path, result):
     hankel = len(SMALL.niw)
     # the ADMD grid, the Hankel DMD per NIW, persistence and the setup-free methods
     expected = SMALL.samples * len(SMALL.now) * (cells + hankel + 1 + len(study.FITTED))
-    assert rows == len(table) == expected
+    assert rows == len(table) == expected == study.table_rows(result)
     bag = result.bags[0]
     row = next(r for r in table if r['method'] == 'admd' and r['niw'] == '4' and
                r['now'] == '2' and r['nde'] == '2' and r['nts'] == '8' and r['window'] == '3')
@@ -369,6 +369,23 @@ def test_cli_rejects_too_short_bag(tmp_path, capsys):
     assert 'too short for 100000 distinct windows' in capsys.readouterr().err
 
 
+def _write_marker(path):
+    path.write_text('written', encoding='utf-8')
+
+
+def _fail(path):
+    raise OSError(f'cannot write {path}')
+
+
+def test_table_written_aside_is_waited_for_and_its_failure_raised(tmp_path):
+    wait = cli._aside(_write_marker, tmp_path / 'marker')
+    wait()
+    assert (tmp_path / 'marker').read_text(encoding='utf-8') == 'written'
+    wait = cli._aside(_fail, tmp_path / 'never')
+    with pytest.raises(RuntimeError, match='_fail failed in its process'):
+        wait()
+
+
 def test_cli_end_to_end_with_figures_and_two_bags(tmp_path):
     out = tmp_path / 'out'
     second = tmp_path / '5415m_short_again'       # a second bag, under another name
@@ -389,6 +406,7 @@ def test_cli_end_to_end_with_figures_and_two_bags(tmp_path):
     assert [r['nrmse'] for r in first] == [r['nrmse'] for r in again]   # same seed, same bag
     provenance = json.loads((out / 'provenance.json').read_text())
     assert provenance['design']['seed'] == 3
+    assert provenance['table_rows'] == len(table)
     assert all(len(s['sha256']) == 64 for bag in provenance['bags'] for s in bag['storage'])
     report = (out / 'report.md').read_text()
     for name in ('fig1_dmd_medians', 'fig2a_derivatives', 'fig2b_shifts', 'fig3_factorial',

@@ -24,7 +24,7 @@ from .study import Progress, run_study  # noqa: F401
 from .summary import (  # noqa: F401
     headline, interval_summary, metric_consistency, modal_summary, paired_test, skill,
     summarize, summarize_bag)
-from .table import table_columns, write_table  # noqa: F401
+from .table import table_columns, table_rows, write_table  # noqa: F401
 from .tasks import (  # noqa: F401
     CHUNK_WINDOWS, evaluate_chunk, fit_key, persistence_scores, plan_method_tasks, plan_tasks,
     Task)

@@ -43,6 +43,7 @@ import argparse
 import dataclasses
 import datetime
 import json
+import multiprocessing
 import os
 import pathlib
 import platform
@@ -352,7 +353,43 @@ def _run(args, argv):
                              modal_waves=args.modal_waves)
     out = pathlib.Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    rows = study.write_table(result, out / 'study.csv')
+    rows = study.table_rows(result)
+    table_written = _aside(study.write_table, result, out / 'study.csv')
+    try:
+        _write_summaries(args, argv, config, design, series, result, rows, started, out)
+    finally:
+        table_written()
+    print(f'wrote {out}/study.csv ({rows} rows), summary.json, provenance.json'
+          + ('' if args.no_figures else ', figures/, report.md'))
+    return 0
+
+
+def _aside(function, *args):
+    """
+    Run ``function(*args)`` in a forked child and return a function that waits for it.
+
+    The tidy table is written this way (KCS: 6.7 s of formatting for 330 330 rows) while
+    the parent summarises and draws, on the second core. The child shares the study's
+    arrays copy-on-write, so nothing is pickled. Where ``fork`` is unavailable the call is
+    made at once. The waiting function raises ``RuntimeError`` if the child failed (its
+    traceback is on stderr).
+    """
+    if 'fork' not in multiprocessing.get_all_start_methods():
+        function(*args)
+        return lambda: None
+    child = multiprocessing.get_context('fork').Process(target=function, args=args)
+    child.start()
+
+    def wait():
+        child.join()
+        if child.exitcode != 0:
+            raise RuntimeError(f'{function.__name__} failed in its process '
+                               f'(exit code {child.exitcode})')
+    return wait
+
+
+def _write_summaries(args, argv, config, design, series, result, rows, started, out):
+    """Write summary.json, provenance.json, the figures and report.md; print the headline."""
     summary = study.summarize(result)
     summary['configured_setup'] = _configured_setup(summary, config)
     (out / 'summary.json').write_text(json.dumps(summary, indent=1, default=_json) + '\n',
@@ -377,9 +414,6 @@ def _run(args, argv):
         figures = write_figures(result, summary, out / 'figures')
         write_report(result, summary, provenance, figures, out)
     print(_headline_text(summary, result))
-    print(f'wrote {out}/study.csv ({rows} rows), summary.json, provenance.json'
-          + ('' if args.no_figures else ', figures/, report.md'))
-    return 0
 
 
 def _paper_setup(config):

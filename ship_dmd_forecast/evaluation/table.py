@@ -21,6 +21,12 @@ def table_columns(result):
     return head + per + list(INTERVAL_COLUMNS), names
 
 
+def table_rows(result):
+    """Return the number of data rows :func:`write_table` writes for ``result``."""
+    return sum(len(bag.scores) * len(result.design.now) * len(bag.origins)
+               for bag in result.bags)
+
+
 def write_table(result, path):
     """
     Write the tidy table: one row per window and setup, CSV.
