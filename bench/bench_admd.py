@@ -10,7 +10,10 @@ from window to window, all in this process, one BLAS thread) by:
   paper's by default), ``fit(window, dt).forecast(128)``;
 * ``floor``: the LAPACK calls of the same sizes on the same data, a thin QR of the training
   matrix ADMD regresses (the pure-delay matrix where the structural identity holds) plus a
-  full ``eig`` of its operator, i.e. the paper's method without any other work;
+  full ``eig`` of its operator, i.e. the paper's method without any other work; for a wide
+  window (fewer snapshots than state rows, e.g. NIW 4, NTS 16 with n = 11: 127 for 187)
+  the operator is the reduced ``r x r`` one, ``Q^T X' R^-1`` of ``X^ = Q R``, whose ``eig``
+  is what exact DMD needs there;
 * ``PyDMD``: ``HankelDMD(d=max(NTS, NDE+1)+1, svd_rank=-1, exact=True, opt=-1)`` (``DMD``
   for NDE = NTS = 0) on the same standardised window, eigenvalues stabilised as
   ``--stabilize`` asks and the horizon reconstructed. PyDMD has no derivative
@@ -41,7 +44,8 @@ import numpy as np  # noqa: E402  (after the thread setting)
 from ship_dmd_forecast.admd import _options, _standardise, _state  # noqa: E402, I100
 from ship_dmd_forecast.admd import ADMD, forecast_windows  # noqa: E402
 
-SETUPS = ((8, 0, 0), (8, 2, 2), (8, 4, 2), (4, 0, 8), (8, 0, 16))   # (NIW, NDE, NTS)
+SETUPS = ((8, 0, 0), (8, 2, 2), (8, 4, 2), (4, 0, 8), (8, 0, 16),
+          (4, 0, 16))                                                     # (NIW, NDE, NTS)
 SAMPLES_PER_WAVE = 32
 STEPS = 128
 DT = 0.5
@@ -78,14 +82,18 @@ def floor_inputs(window, nde, nts):
     xs, _, _ = _standardise(window[None], options.history)
     state, _ = _state(xs, DT, nde, nts, True)
     before, after = state[0, :-1], state[0, 1:]
+    if before.shape[0] < before.shape[1]:                      # wide: the reduced operator
+        orthonormal, triangular = np.linalg.qr(before.T)
+        operator = orthonormal.T @ np.linalg.solve(triangular.T, after).T
+        return np.ascontiguousarray(before.T), operator
     operator = np.linalg.lstsq(before, after, rcond=None)[0].T
     return np.ascontiguousarray(before), operator
 
 
 def floor_call(inputs):
     """Run the LAPACK floor: thin QR of the training matrix and ``eig`` of the operator."""
-    before, operator = inputs
-    np.linalg.qr(before)
+    matrix, operator = inputs
+    np.linalg.qr(matrix)
     return np.linalg.eig(operator)
 
 
