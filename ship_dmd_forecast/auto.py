@@ -14,7 +14,9 @@ selection and calibration.
 Measurements below: median over random held-out windows (64 waves of history, 4 after) of
 the NRMSE averaged over variables at NOW = 1/2/4 waves, on the committed bags, development
 seeds 3-6 (30-40 windows; never seed 0), with ``bench/bench_auto.py``-style scoring; the
-bench also runs on bags simulated with another simulator seed (``--bag-root``).
+bench also runs on bags simulated with another simulator seed (``--bag-root``). They were
+taken on point-interpolated grid rows, before step means became the grid's default
+(:mod:`ship_dmd_forecast.grid`, ``grid_sampling``); the choices were not re-tuned after it.
 
 Decisions and their reasons:
 
@@ -166,10 +168,10 @@ Decisions and their reasons:
   0.435/0.572/0.799 against 0.353/0.536/0.785 (same windows); the one-wave VAR at lag
   stride 1 (33 lags, more samples near the origin to average the noise) in place of
   stride 2: noisy seed 11 0.390 against 0.385 at NOW 1 at 4x the fit time (stopped there).
-  The grid interpolates the raw 20 Hz samples (heave noise 0.040 m on the grid against the
-  sensor's 0.05 m); averaging the about 10 raw samples of each 0.51 s grid step would cut
-  the white noise by about 3 before any model sees it: the resampling's business, not this
-  module's (not measured here).
+  The point-interpolated grid kept the raw 20 Hz noise (heave 0.040 m on the grid against
+  the sensor's 0.05 m); averaging the about 10 raw samples of each 0.51 s grid step cuts
+  the white noise by about 3 before any model sees it, which the grid now does by default
+  (``grid_sampling='mean'``; measured there, not here).
 * **Refit** (:meth:`AutoForecaster.refit`): one Gram matrix and one Cholesky factorisation
   per chosen group of nested models (the combination refits both VARs from one Gram of
   the long one), a few times the VAR baseline's fit, so a node can run :meth:`fit` every
