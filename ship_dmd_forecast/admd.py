@@ -175,6 +175,7 @@ from scipy.linalg import lapack
 
 from .augmentation import augment, check_orders, history_length, lagged_windows
 from .metrics import is_constant
+from .validation import check_steps, validated_snapshots
 
 #: Windows per batch chunk in :func:`forecast_windows` (bounds the memory of stacked SVDs).
 BATCH_CHUNK = 256
@@ -355,26 +356,6 @@ class _Fit:
     corrections: tuple = None   # moved modes of recursion windows, see _moved_modes
     recurrences: tuple = None   # (windows, c (k, r)): wide windows, see _wide_recurrences
     well_conditioned: bool = False  # normal equations passed: doubling is accurate
-
-
-def _validated(snapshots, dt, history, batch):
-    """Return ``snapshots`` as float64 after checking shape, length and finiteness."""
-    x = np.asarray(snapshots, dtype=float)
-    axes = 3 if batch else 2
-    if x.ndim != axes:
-        shape = '(B, T, n)' if batch else '(T, n)'
-        raise ValueError(f'snapshots must be a {shape} array, got shape {x.shape}')
-    if x.shape[-1] == 0:
-        raise ValueError('snapshots have no variables (n = 0)')
-    if x.shape[-2] < history + 2:
-        raise ValueError(
-            f'snapshots have T = {x.shape[-2]} samples; this setup needs at least '
-            f'{history + 2} ({history} history samples and 2 training snapshots)')
-    if not np.isfinite(x).all():
-        raise ValueError('snapshots contain NaN or inf')
-    if not (np.isscalar(dt) and np.isfinite(dt) and dt > 0):
-        raise ValueError(f'dt must be a positive finite number of seconds, got {dt!r}')
-    return x
 
 
 def constant_channels(training):
@@ -1215,11 +1196,6 @@ def _operator_modal_forecast(fit, windows, steps, max_growth):
     return _modal_forecast(lam, amplitudes, vectors[:, :n], steps, max_growth)
 
 
-def _check_steps(steps):
-    if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 1:
-        raise ValueError(f'steps must be a positive integer, got {steps!r}')
-
-
 class ADMD:
     """
     Augmented DMD forecaster: configure once, fit and forecast every wave.
@@ -1346,7 +1322,7 @@ class ADMD:
             NaN or inf, or ``dt`` is not positive.
 
         """
-        x = _validated(snapshots, dt, self.history, batch=False)
+        x = validated_snapshots(snapshots, dt, self.history, batch=False)
         fit = _fit_window(x, float(dt), self._options)
         self._fit = fit if fit is not None else _fit(x[None], float(dt), self._options)
         self._window = x
@@ -1388,7 +1364,7 @@ class ADMD:
             Forecast in the units of the fitted snapshots.
 
         """
-        _check_steps(steps)
+        check_steps(steps)
         return _forecast(self._fitted(), int(steps), self.max_growth)[0]
 
     def modes(self):
@@ -1423,13 +1399,13 @@ class Persistence:
 
     def fit(self, snapshots, dt):
         """Remember the last snapshot of ``snapshots`` (T, n); ``dt`` [s] is validated."""
-        x = _validated(snapshots, dt, 0, batch=False)
+        x = validated_snapshots(snapshots, dt, 0, batch=False)
         self._last = x[-1].copy()
         return self
 
     def forecast(self, steps):
         """Return the last snapshot repeated ``steps`` times, shape (steps, n)."""
-        _check_steps(steps)
+        check_steps(steps)
         if self._last is None:
             raise ValueError('call fit() before forecast()')
         return np.tile(self._last, (int(steps), 1))
@@ -1465,8 +1441,8 @@ def forecast_windows(windows, dt, steps, nde=0, nts=0, stabilize=True, delay_equ
     """
     options = _options(nde, nts, stabilize, delay_equivalent, standardize, rank, ridge,
                        shift_stride, max_growth)
-    _check_steps(steps)
-    x = _validated(windows, dt, options.history, batch=True)
+    check_steps(steps)
+    x = validated_snapshots(windows, dt, options.history, batch=True)
     out = np.empty((x.shape[0], int(steps), x.shape[2]))
     gram = True
     for start in range(0, x.shape[0], BATCH_CHUNK):

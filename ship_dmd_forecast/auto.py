@@ -197,9 +197,10 @@ import math
 import numpy as np
 from scipy.linalg import lapack
 
-from .admd import _check_steps, _validated, ModalTable
-from .baselines import _check_int, _check_ridge, lag_rows, modal_table, recursive_forecast
+from .admd import ModalTable
+from .baselines import lag_rows, modal_table, recursive_forecast
 from .baselines import penalised_normal_equations
+from .validation import check_int, check_ridge, check_steps, validated_snapshots
 
 #: Leads pooled on either side, in 32nds of a wave, for shrinkage.
 POOL_LEADS = 4
@@ -372,15 +373,15 @@ class AutoForecaster:
 
     def __init__(self, samples_per_wave=32, now=4, candidates=None, level=0.9, shrink=False,
                  margin=DEFAULT_MARGIN, combine=DEFAULT_COMBINE):
-        self.samples_per_wave = _check_int('samples_per_wave', samples_per_wave, 2)
-        self.now = _check_int('now', now, 1)
+        self.samples_per_wave = check_int('samples_per_wave', samples_per_wave, 2)
+        self.now = check_int('now', now, 1)
         self.candidates = tuple(DEFAULT_CANDIDATES if candidates is None else candidates)
         if not self.candidates or not all(isinstance(c, Candidate) for c in self.candidates):
             raise ValueError('candidates must be a non-empty sequence of Candidate')
         for candidate in self.candidates:
-            _check_int('nts', candidate.nts, 0)
-            _check_int('lag_stride', candidate.lag_stride, 1)
-            _check_ridge(candidate.ridge)
+            check_int('nts', candidate.nts, 0)
+            check_int('lag_stride', candidate.lag_stride, 1)
+            check_ridge(candidate.ridge)
             if candidate.training_waves is not None and not candidate.training_waves > 0:
                 raise ValueError(f'training_waves must be positive or None: {candidate}')
         self.level = self._check_level(level)
@@ -388,7 +389,7 @@ class AutoForecaster:
         if isinstance(margin, bool) or not np.isscalar(margin) or not margin >= 0:
             raise ValueError(f'margin must be a number >= 0, got {margin!r}')
         self.margin = float(margin)
-        self.combine = _check_int('combine', combine, 0)
+        self.combine = check_int('combine', combine, 0)
         if self.combine > len(self.candidates):
             raise ValueError(f'combine = {combine} exceeds the {len(self.candidates)} '
                              'candidates')
@@ -675,7 +676,7 @@ class AutoForecaster:
         return choice, lead, variable
 
     def _validated(self, snapshots, dt):
-        x = _validated(snapshots, dt, 0, batch=False)
+        x = validated_snapshots(snapshots, dt, 0, batch=False)
         if x.shape[0] < self.minimum_samples:
             raise ValueError(f'snapshots have T = {x.shape[0]} samples; AutoForecaster(now='
                              f'{self.now}) needs at least {self.minimum_samples}')
@@ -791,7 +792,7 @@ class AutoForecaster:
         return self._state
 
     def _check(self, steps):
-        _check_steps(steps)
+        check_steps(steps)
         if steps > self.steps:
             raise ValueError(f'steps = {steps} exceeds now * samples_per_wave = {self.steps}')
         return int(steps)
@@ -860,7 +861,7 @@ class AutoForecaster:
 
         """
         state = self._fitted()
-        wave = _check_int('wave', wave, 1)
+        wave = check_int('wave', wave, 1)
         if wave > self.now:
             raise ValueError(f'wave must be in 1..{self.now}, got {wave}')
         counts = np.bincount(self.selected[wave - 1], minlength=len(self.candidates) + 1)

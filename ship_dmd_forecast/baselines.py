@@ -47,23 +47,12 @@ Decisions and their reasons:
 """
 import numpy as np
 
-from .admd import _check_steps, _validated, ModalTable
+from .admd import ModalTable
 from .augmentation import lagged_windows
+from .validation import check_int, check_ridge, check_steps, validated_snapshots
 
 #: Relative penalty that keeps a regressor without spread solvable (see module notes).
 DEGENERATE_PENALTY = 1e-12
-
-
-def _check_int(name, value, lowest):
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < lowest:
-        raise ValueError(f'{name} must be an integer >= {lowest}, got {value!r}')
-    return int(value)
-
-
-def _check_ridge(ridge):
-    if isinstance(ridge, bool) or not np.isscalar(ridge) or not np.isfinite(ridge) or ridge < 0:
-        raise ValueError(f'ridge must be a finite number >= 0, got {ridge!r}')
-    return float(ridge)
 
 
 #: Largest batch that :func:`recursive_forecast` iterates on a zero-padded contiguous state
@@ -241,7 +230,7 @@ class PeriodicPersistence:
     """
 
     def __init__(self, samples_per_wave=32):
-        self.samples_per_wave = _check_int('samples_per_wave', samples_per_wave, 1)
+        self.samples_per_wave = check_int('samples_per_wave', samples_per_wave, 1)
         self.history = self.samples_per_wave
         self._period = None
 
@@ -271,7 +260,7 @@ class PeriodicPersistence:
             On a non-2-D, empty, too short or non-finite array, or a bad ``dt``.
 
         """
-        x = _validated(snapshots, dt, self.history - 2, batch=False)
+        x = validated_snapshots(snapshots, dt, self.history - 2, batch=False)
         self._period = x[-self.samples_per_wave:].copy()
         return self
 
@@ -290,7 +279,7 @@ class PeriodicPersistence:
             ``y[j] = x[T - P + (j mod P)]`` with ``P = samples_per_wave``.
 
         """
-        _check_steps(steps)
+        check_steps(steps)
         if self._period is None:
             raise ValueError('call fit() before forecast()')
         return self._period[np.arange(int(steps)) % self.samples_per_wave]
@@ -370,9 +359,9 @@ class _LaggedLeastSquares:
 
     def __init__(self, nts, lag_stride, training_samples, training_waves, samples_per_wave,
                  ridge):
-        self.nts = _check_int('nts', nts, 0)
-        self.lag_stride = _check_int('lag_stride', lag_stride, 1)
-        spw = _check_int('samples_per_wave', samples_per_wave, 1)
+        self.nts = check_int('nts', nts, 0)
+        self.lag_stride = check_int('lag_stride', lag_stride, 1)
+        spw = check_int('samples_per_wave', samples_per_wave, 1)
         if training_samples is not None and training_waves is not None:
             raise ValueError('give training_samples or training_waves, not both')
         if training_waves is not None:
@@ -381,9 +370,9 @@ class _LaggedLeastSquares:
                 raise ValueError(f'training_waves must be positive, got {training_waves!r}')
             training_samples = max(1, int(round(training_waves * spw)))
         if training_samples is not None:
-            training_samples = _check_int('training_samples', training_samples, 1)
+            training_samples = check_int('training_samples', training_samples, 1)
         self.training_samples = training_samples
-        self.ridge = _check_ridge(ridge)
+        self.ridge = check_ridge(ridge)
         self.lags = np.arange(self.nts + 1) * self.lag_stride
         self.history = int(self.lags[-1])
         self.dt = None
@@ -402,7 +391,7 @@ class _LaggedLeastSquares:
         self._tail = x[:, -self.history - 1:].copy()
 
     def _forecast_batch(self, steps):
-        _check_steps(steps)
+        check_steps(steps)
         if self._solution is None:
             raise ValueError('call fit() before forecast()')
         return recursive_forecast(self._tail, self._solution, self.lags, int(steps))
@@ -476,7 +465,7 @@ class VAR(_LaggedLeastSquares):
             On a non-2-D, empty, too short or non-finite array, or a bad ``dt``.
 
         """
-        x = _validated(snapshots, dt, self.history, batch=False)
+        x = validated_snapshots(snapshots, dt, self.history, batch=False)
         self._fit_batch(x[None])
         n = x.shape[1]
         self.intercept = self._solution[0, 0].copy()
@@ -546,7 +535,7 @@ class ChannelAR(_LaggedLeastSquares):
 
     def fit(self, snapshots, dt):
         """Fit every channel of ``snapshots`` (T, n) on its own; as :meth:`VAR.fit`."""
-        x = _validated(snapshots, dt, self.history, batch=False)
+        x = validated_snapshots(snapshots, dt, self.history, batch=False)
         self._fit_batch(x.T[:, :, None])                              # n windows of 1 channel
         self.intercept = self._solution[:, 0, 0].copy()
         self.coefficients = self._solution[:, 1:, 0].copy()
