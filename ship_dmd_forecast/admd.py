@@ -866,7 +866,9 @@ def _regress_wide(before, after, physical):
     the modal coordinates are ``b = W^-1 R e_r`` (scaled with the modes) instead of a
     pseudo-inverse of ``Phi``. Windows not of full rank (by the pseudo-inverse rule) or with
     a vanishing exact mode (``lambda = 0``) are left to the SVD basis. This is the route of
-    the modal table; forecasts take :func:`_wide_recurrences`.
+    the modal table, and of the forecasts that :func:`_wide_recurrences` leaves out (a
+    defective moved eigenvalue; at forecast time a mode grown past
+    :data:`CORRECTION_MAX_GROWTH`).
 
     Returns
     -------
