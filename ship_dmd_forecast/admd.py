@@ -1182,20 +1182,21 @@ def _operator_modal_forecast(fit, windows, steps, max_growth):
     n = fit.mean.shape[-1]
     wide = np.isin(windows, fit.recurrences[0]) if fit.recurrences is not None else \
         np.zeros(windows.size, dtype=bool)
-    if wide.any() and not wide.all():          # both kinds (a delay model's refit windows)
-        out = np.empty((windows.size, steps, n))
-        for kind in (wide, ~wide):
-            out[kind] = _operator_modal_forecast(fit, windows[kind], steps, max_growth)
-        return out
-    if wide.all():
-        lam, amplitudes, vectors = _regress(fit.state[windows], n, modal=True)[:3]
-    else:
-        lam, vectors = np.linalg.eig(fit.operator[windows])
-        vectors = _unit_physical(vectors, n)
-        amplitudes = _amplitudes(vectors, fit.state[windows, -1])
-    if fit.stabilize == 'paper':
-        lam = lam / np.maximum(np.abs(lam), 1.0)
-    return _modal_forecast(lam, amplitudes, vectors[:, :n], steps, max_growth)
+    out = np.empty((windows.size, steps, n))
+    for kind in (wide, ~wide):
+        if not kind.any():
+            continue
+        index = windows[kind]
+        if kind is wide:
+            lam, amplitudes, vectors = _regress(fit.state[index], n, modal=True)[:3]
+        else:
+            lam, vectors = np.linalg.eig(fit.operator[index])
+            vectors = _unit_physical(vectors, n)
+            amplitudes = _amplitudes(vectors, fit.state[index, -1])
+        if fit.stabilize == 'paper':
+            lam = lam / np.maximum(np.abs(lam), 1.0)
+        out[kind] = _modal_forecast(lam, amplitudes, vectors[:, :n], steps, max_growth)
+    return out
 
 
 class ADMD:
