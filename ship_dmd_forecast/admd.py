@@ -737,14 +737,6 @@ def _regress(state, physical, options=None, modal=False, gram=True, shift=0):
             recurrences)
 
 
-def _without(parts, windows):
-    """Drop the entries of ``windows`` from a tuple of per-entry arrays led by windows."""
-    if parts is None:
-        return None
-    keep = ~np.isin(parts[0], windows)
-    return tuple(part[keep] for part in parts) if keep.any() else None
-
-
 def _merged(first, second):
     """Concatenate two tuples of per-entry arrays (either may be None)."""
     if first is None:
@@ -961,7 +953,6 @@ def _fit(x, dt, options, modal=False, gram=True):
         # The identity needs a full-row-rank delay matrix: fit the degenerate windows (only)
         # with the paper's matrix, zero-padding everyone to its size.
         redo = np.flatnonzero(rank < state.shape[-1])
-        corrections, recurrences = _without(corrections, redo), _without(recurrences, redo)
         paper_state, _ = _state(xs[redo], dt, nde, nts, False, stride)
         size = paper_state.shape[-1]
         grow = size - state.shape[-1]
@@ -970,13 +961,13 @@ def _fit(x, dt, options, modal=False, gram=True):
         modes = np.pad(modes, ((0, 0), (0, grow), (0, grow)))
         operator = np.pad(operator, ((0, 0), (0, grow), (0, grow)))
         state = np.pad(state, ((0, 0), (0, 0), (0, grow)))
+        # (a delay state is tall, and a window rank deficient there is rank deficient in the
+        # paper's state too: neither pass makes recurrences, see _wide_recurrences)
         (eigenvalues[redo], amplitudes[redo], modes[redo], rank[redo], operator[redo],
-         direct[redo], _, redone, rewide) = _regress(paper_state, n, options, modal, gram)
+         direct[redo], _, redone, _) = _regress(paper_state, n, options, modal, gram)
         state[redo] = paper_state
         if redone is not None:
             corrections = _merged(corrections, (redo[redone[0]],) + redone[1:])
-        if rewide is not None:
-            recurrences = _merged(recurrences, (redo[rewide[0]],) + rewide[1:])
     if options.stabilize == 'paper':
         eigenvalues = eigenvalues / np.maximum(np.abs(eigenvalues), 1.0)   # Re(omega) <= 0
     return _Fit(mean=mean, scale=scale, eigenvalues=eigenvalues, amplitudes=amplitudes,
@@ -1180,23 +1171,15 @@ def _operator_modal_forecast(fit, windows, steps, max_growth):
     modes from the QR basis (:func:`_regress_wide`, or the SVD basis) of their state.
     """
     n = fit.mean.shape[-1]
-    wide = np.isin(windows, fit.recurrences[0]) if fit.recurrences is not None else \
-        np.zeros(windows.size, dtype=bool)
-    out = np.empty((windows.size, steps, n))
-    for kind in (wide, ~wide):
-        if not kind.any():
-            continue
-        index = windows[kind]
-        if kind is wide:
-            lam, amplitudes, vectors = _regress(fit.state[index], n, modal=True)[:3]
-        else:
-            lam, vectors = np.linalg.eig(fit.operator[index])
-            vectors = _unit_physical(vectors, n)
-            amplitudes = _amplitudes(vectors, fit.state[index, -1])
-        if fit.stabilize == 'paper':
-            lam = lam / np.maximum(np.abs(lam), 1.0)
-        out[kind] = _modal_forecast(lam, amplitudes, vectors[:, :n], steps, max_growth)
-    return out
+    if fit.recurrences is not None:     # a wide batch: every moved mode is a recurrence's
+        lam, amplitudes, vectors = _regress(fit.state[windows], n, modal=True)[:3]
+    else:
+        lam, vectors = np.linalg.eig(fit.operator[windows])
+        vectors = _unit_physical(vectors, n)
+        amplitudes = _amplitudes(vectors, fit.state[windows, -1])
+    if fit.stabilize == 'paper':
+        lam = lam / np.maximum(np.abs(lam), 1.0)
+    return _modal_forecast(lam, amplitudes, vectors[:, :n], steps, max_growth)
 
 
 class ADMD:

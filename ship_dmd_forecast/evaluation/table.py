@@ -53,7 +53,6 @@ def write_table(result, path):
 
     """
     columns, names = table_columns(result)
-    rows = 0
     with open(path, 'w', encoding='utf-8') as stream:
         stream.write(','.join(columns) + '\n')
         for bag in result.bags:
@@ -87,5 +86,4 @@ def write_table(result, path):
                         fmt += ['%.6g'] * len(INTERVAL_COLUMNS)
                         blocks.append(intervals[i].mean(axis=-1).T)
                     np.savetxt(stream, np.hstack(blocks), fmt=','.join(fmt))
-                    rows += len(bag.origins)
-    return rows
+    return table_rows(result)
