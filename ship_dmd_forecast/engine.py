@@ -395,7 +395,7 @@ class ForecastEngine:
         self._inputs.arrive(kind, time.monotonic())
         self.grid.rejected['malformed'] += 1
 
-    def push(self, kind, stamp, fields, on_forecast=None, on_modes=None):
+    def push(self, kind, stamp, fields, on_forecast=None, on_modes=None, received=None):
         """
         Offer one message; refit and report when a wave completes the window.
 
@@ -412,6 +412,9 @@ class ForecastEngine:
         on_modes : callable, optional
             ``on_modes(table)`` with the ``(k, 3)`` modal table of that refit, after
             ``on_forecast`` returned (the modal table is not on the latency path).
+        received : float, optional
+            Arrival time of the message [s, ``time.monotonic``] for the input rates and the
+            stale check; default now (a caller that queues messages passes their arrival).
 
         Returns
         -------
@@ -419,7 +422,7 @@ class ForecastEngine:
             Rejection reason of the message, ``None`` if it was accepted.
 
         """
-        self._inputs.arrive(kind, time.monotonic())
+        self._inputs.arrive(kind, time.monotonic() if received is None else received)
         grid = self.grid
         reason = grid.push(kind, stamp, fields)
         if self.config['encounter_period'] <= 0.0:
@@ -451,6 +454,26 @@ class ForecastEngine:
                         on_modes(table)
             self._start_selection()
         return reason
+
+    def refit_bound_ns(self):
+        """
+        Return a stamp [ns] below which no message can bring on the next refit, or None.
+
+        A grid row is made once every input has a message past the end of its step, so a
+        message stamped more than one grid step before the stamp of the row that completes
+        the next refit cannot complete it: a caller may queue such messages and push them
+        later, in their order, with the same results. ``None`` when no bound is known: the
+        grid has not started, or the encounter period (hence the step) is tracked online.
+        """
+        grid = self.grid
+        start = grid.next_stamp()
+        if start is None or self.config['encounter_period'] <= 0.0:
+            return None
+        ahead = max(0, self._minimum_rows - grid.ring.count - 1)
+        if self._last_fit_segment == grid.segment:
+            period = self.config['refit_every'] * self.config['samples_per_wave']
+            ahead = max(ahead, self._last_fit_row + period - grid.rows)
+        return start + int((ahead - 1) * grid.dt * NS)
 
     def close(self):
         """Stop the selection worker (a running job finishes; pending work is dropped)."""

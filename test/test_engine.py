@@ -225,3 +225,36 @@ def test_auto_modal_table_failure_is_counted_and_reported(monkeypatch):
     assert errors and all(e == 'modal table failed: eigenvalues did not converge'
                           for e in errors)
     assert int(values(engine.status())['modes_failures']) >= 1
+
+
+@pytest.mark.parametrize('sampling', ['mean', 'interpolate'])
+def test_messages_below_the_refit_bound_never_refit_and_queueing_changes_nothing(sampling):
+    """No push of a message stamped below ``refit_bound_ns`` refits; queuing them is exact."""
+    items = messages(0.0, 20.0, 2.0) + messages(23.0, 40.0, 2.0)   # a gap reset between
+    items.insert(400, items[399])                                   # a duplicate
+    one_by_one, checked, below = make(grid_sampling=sampling), 0, 0
+    results = []
+    for kind, stamp, fields in items:
+        bound = one_by_one.refit_bound_ns()
+        published = one_by_one.published
+        one_by_one.push(kind, stamp, fields, on_forecast=results.append)
+        if bound is not None:
+            below += stamp < bound
+            if one_by_one.published > published:
+                assert stamp >= bound
+                checked += 1
+    assert checked >= 10 and below > 0.8 * len(items)
+    # the node's protocol: queue while below the bound, at most 64 messages
+    queued, queue, results_queued = make(grid_sampling=sampling), [], []
+    bound = None
+    for item in items:
+        queue.append(item)
+        if len(queue) >= 64 or bound is None or item[1] >= bound:
+            feed(queued, queue, results_queued)
+            queue, bound = [], queued.refit_bound_ns()
+    feed(queued, queue, results_queued)
+    assert [r.stamp_ns for r in results_queued] == [r.stamp_ns for r in results]
+    for a, b in zip(results_queued, results):
+        assert np.array_equal(a.values, b.values)
+    assert queued.grid.rejected == one_by_one.grid.rejected
+    assert queued.resets == one_by_one.resets == 1

@@ -21,7 +21,8 @@ from rosbags.typesys import get_typestore, Stores
 from ship_dmd_forecast.admd import ADMD
 from ship_dmd_forecast.augmentation import history_length
 from ship_dmd_forecast.bagio.resample import resample_bag
-from ship_dmd_forecast.ros.forecaster_node import _EventLog, ForecasterNode, limit_blas_threads
+from ship_dmd_forecast.ros.forecaster_node import _EventLog, ForecasterNode, INPUT_BATCH
+from ship_dmd_forecast.ros.forecaster_node import limit_blas_threads
 
 pytestmark = pytest.mark.ros
 
@@ -153,10 +154,17 @@ def make_node(background_selection=False, **params):
     return node
 
 
-def feed(node, messages):
-    """Hand (kind, message) pairs to the node's raw input callbacks, serialized by rclpy."""
+def feed(node, messages, offer=True):
+    """
+    Hand (kind, message) pairs to the node's raw input callbacks, serialized by rclpy.
+
+    With ``offer``, the messages the node still holds in its input queue are then offered to
+    the engine, as its next diagnostics report would, so the engine can be inspected.
+    """
     for kind, msg in messages:
         getattr(node, f'on_{kind}')(msg if isinstance(msg, bytes) else serialize_message(msg))
+    if offer:
+        node.offer_queued()
 
 
 def diagnostics_values(node):
@@ -220,6 +228,39 @@ def _check_against_offline(node, bag, period, niw, nde, nts, now, spw=32, max_ga
             assert last - previous == spw
         previous = last
     return series
+
+
+def test_queued_input_delays_no_refit_and_loses_no_message(ros_context, synthetic_bag):
+    """A queuing node publishes each forecast at the same message as one that does not queue."""
+    messages = [(kind, serialize_message(msg)) for kind, msg in bag_messages(synthetic_bag)]
+    queuing = make_node(encounter_period=2.0, max_gap_s=0.25)
+    direct = make_node(encounter_period=2.0, max_gap_s=0.25)
+    direct._input_batch = 1
+    try:
+        held = 0
+        for message in messages:
+            feed(queuing, [message], offer=False)
+            feed(direct, [message], offer=False)
+            assert direct._queue == []
+            assert len(queuing.pub_forecast.messages) == len(direct.pub_forecast.messages)
+            held = max(held, len(queuing._queue))
+        assert len(direct.pub_forecast.messages) >= 5
+        assert held == INPUT_BATCH - 1      # the queue was used
+        for a, b in zip(queuing.pub_forecast.messages, direct.pub_forecast.messages):
+            assert a.data == b.data
+        # the report offers what is still queued first: every message is counted
+        _, values = diagnostics_values(queuing)
+        assert queuing._queue == []
+        for topic, kind in (('/ship/odometry', 'odometry'), ('/ship/rudder', 'rudder')):
+            assert int(values[f'messages_received {topic}']) == \
+                sum(k == kind for k, _ in messages)
+        counters = ('messages_received', 'rejected_', 'reset_', 'forecasts_published')
+        direct_values = diagnostics_values(direct)[1]
+        assert {k: v for k, v in values.items() if k.startswith(counters)} == \
+            {k: v for k, v in direct_values.items() if k.startswith(counters)}
+    finally:
+        queuing.destroy_node()
+        direct.destroy_node()
 
 
 def test_forecasts_equal_the_offline_core(ros_context, synthetic_bag):

@@ -6,9 +6,10 @@ The ``forecaster`` node: real-time ADMD forecasts of ship motions in waves.
 The node is a thin rclpy lifecycle shell over a ROS-free engine
 (:class:`ship_dmd_forecast.engine.ForecastEngine`): the grid resampler of
 :mod:`ship_dmd_forecast.grid` and :class:`ship_dmd_forecast.admd.ADMD`. Every input message
-goes to :meth:`ForecastEngine.push`; when a wave of grid rows is complete and the window is
-full, the engine refits and the node publishes the result. Its parameters are the contract of
-:mod:`ship_dmd_forecast.config`, declared with their descriptors and validated through it.
+goes to :meth:`ForecastEngine.push`, in arrival order; when a wave of grid rows is complete
+and the window is full, the engine refits and the node publishes the result. Its
+parameters are the contract of :mod:`ship_dmd_forecast.config`, declared with their
+descriptors and validated through it.
 
 Lifecycle (managed node, ``rclpy.lifecycle``)
 ---------------------------------------------
@@ -34,6 +35,17 @@ Subscribed (names are parameters; input QoS ``sensor_data`` by default):
   message (:func:`ship_dmd_forecast.messages.fields_from_cdr`), which costs a few
   microseconds where rclpy's deserialization of an Odometry costs about 230; a message that
   is not little-endian plain CDR is deserialized in full.
+- **Queued, then offered in one pass.** A message whose header stamp is below the engine's
+  bound for the next refit (:meth:`ForecastEngine.refit_bound_ns`: it cannot complete the
+  refit's grid row) is queued with its arrival time; the queue is offered to the engine, in
+  order, when it holds :data:`INPUT_BATCH` messages, when a message may complete the refit,
+  before every diagnostics report, before a parameter change and at deactivation. The
+  engine sees the same messages in the same order, so forecasts, counters and resets are
+  those of one push per message; rejections are counted and logged up to one batch later.
+  Reason: between messages the process sleeps and its caches go cold, so one message's
+  decoding and grid work cost several times what the same code costs in a loop; in a batch
+  they run hot. Measured on KCS at nominal rates (odometry 100 Hz, propeller 50 Hz), the
+  node's main thread: decoding alone 65 us per message in the node against 3 us in a loop.
 
 Published at every refit (reliable QoS by default):
 
@@ -72,6 +84,7 @@ reported as stale.
 
 """
 import array
+import struct
 import sys
 import time
 
@@ -94,12 +107,16 @@ from ship_dmd_forecast.blas import limit_blas_threads
 from ship_dmd_forecast.config import PARAMETERS, SCHEMA, validate
 from ship_dmd_forecast.engine import ForecastEngine
 from ship_dmd_forecast.executable import ros_session, run_main, spin
-from ship_dmd_forecast.messages import fields_from_cdr, fields_from_message, NS
+from ship_dmd_forecast.messages import CDR_LE, fields_from_cdr, fields_from_message, NS
 from ship_dmd_forecast.messages import stamp_ns
 from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 NODE_NAME = 'forecaster'
+#: Input messages queued at most before the queue is offered to the engine (module notes).
+INPUT_BATCH = 64
+#: The header stamp (sec, nanosec) at the start of a plain CDR body.
+_CDR_STAMP = struct.Struct('<iI')
 #: ROS message type of each input kind.
 MESSAGE_TYPES = {'odometry': Odometry, 'rudder': JointState, 'propeller': WrenchStamped}
 _ROS_TYPES = {int: ParameterType.PARAMETER_INTEGER, float: ParameterType.PARAMETER_DOUBLE,
@@ -213,6 +230,9 @@ class ForecasterNode(LifecycleNode):
         self._inputs = {}
         self._timer = None
         self._received = 0.0
+        self._queue = []
+        self._input_batch = INPUT_BATCH
+        self._refit_bound_ns = None
         self._points = []
         self._points_key = None
         self._restarts = 0
@@ -293,6 +313,7 @@ class ForecasterNode(LifecycleNode):
     def on_deactivate(self, state):
         """Unsubscribe and stop publishing; keep the engine and its buffer."""
         self._unsubscribe()
+        self.offer_queued()
         if self._timer is not None:
             self.destroy_timer(self._timer)
             self._timer = None
@@ -316,6 +337,8 @@ class ForecasterNode(LifecycleNode):
 
     def _release(self):
         self._unsubscribe()
+        self._queue = []
+        self._refit_bound_ns = None
         if self._timer is not None:
             self.destroy_timer(self._timer)
             self._timer = None
@@ -353,7 +376,9 @@ class ForecasterNode(LifecycleNode):
         changes = {p.name: p.value for p in parameters if p.name in SCHEMA}
         if self.engine is None:
             return       # read again at the next configure
+        self.offer_queued()     # messages received under the old values
         rebuilt = self.engine.reconfigure(changes)
+        self._refit_bound_ns = None     # the grid may have changed: the next message says
         if 'grid' in rebuilt:
             self._restarts += 1
             self.get_logger().info(f'grid restarted after a change of {sorted(changes)}')
@@ -394,10 +419,36 @@ class ForecasterNode(LifecycleNode):
         self._on_input('propeller', raw)
 
     def _on_input(self, kind, raw):
-        received = time.perf_counter()
-        engine = self.engine
-        if engine is None:
+        if self.engine is None:
             return
+        queue = self._queue
+        queue.append((kind, raw, time.monotonic()))
+        if len(queue) >= self._input_batch or not self._below_refit_bound(raw):
+            self.offer_queued()
+
+    def _below_refit_bound(self, raw):
+        """Return True if a serialized message cannot bring on the next refit (module notes)."""
+        bound = self._refit_bound_ns
+        if bound is None or raw[:2] != CDR_LE:
+            return False
+        try:
+            sec, nanosec = _CDR_STAMP.unpack_from(raw, 4)
+        except struct.error:
+            return False            # malformed: offered at once, to be rejected
+        return sec * NS + nanosec < bound
+
+    def offer_queued(self):
+        """Offer the queued input messages to the engine, oldest first."""
+        queue, self._queue = self._queue, []
+        for kind, raw, received in queue:
+            if self.engine is None:
+                return
+            self._offer(kind, raw, received)
+        engine = self.engine
+        self._refit_bound_ns = None if engine is None else engine.refit_bound_ns()
+
+    def _offer(self, kind, raw, received):
+        engine = self.engine
         try:
             try:
                 decoded = fields_from_cdr(kind, raw)
@@ -411,7 +462,8 @@ class ForecasterNode(LifecycleNode):
                 return
             resets = engine.resets
             self._received = received
-            reason = engine.push(kind, stamp, fields, self._on_forecast, self.publish_modes)
+            reason = engine.push(kind, stamp, fields, self._on_forecast, self.publish_modes,
+                                 received)
             if reason is not None:
                 self._events.warn(reason, f'rejected a {kind} message: {reason} '
                                   f'(stamp {stamp / NS:.3f} s)')
@@ -427,7 +479,7 @@ class ForecasterNode(LifecycleNode):
 
     def _on_forecast(self, result):
         self.publish_forecast(result)
-        self.engine.record_latency(time.perf_counter() - self._received, result.fit_s)
+        self.engine.record_latency(time.monotonic() - self._received, result.fit_s)
         self.pub_period.publish(Float64(data=float(
             result.dt * self.engine.config['samples_per_wave'])))
 
@@ -495,7 +547,8 @@ class ForecasterNode(LifecycleNode):
         self.pub_modes.publish(modes)
 
     def diagnostics(self):
-        """Return the engine's health report as a DiagnosticStatus."""
+        """Return the engine's health report as a DiagnosticStatus (queued input offered first)."""
+        self.offer_queued()
         report = self.engine.status({kind: topic for kind, (topic, _, _) in
                                      self._inputs.items()})
         return DiagnosticStatus(level=bytes([report.level]),
