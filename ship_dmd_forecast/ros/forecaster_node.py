@@ -44,8 +44,10 @@ Subscribed (names are parameters; input QoS ``sensor_data`` by default):
   those of one push per message; rejections are counted and logged up to one batch later.
   Reason: between messages the process sleeps and its caches go cold, so one message's
   decoding and grid work cost several times what the same code costs in a loop; in a batch
-  they run hot. Measured on KCS at nominal rates (odometry 100 Hz, propeller 50 Hz), the
-  node's main thread: decoding alone 65 us per message in the node against 3 us in a loop.
+  they run hot. Measured on KCS at nominal rates (odometry 100 Hz, propeller 50 Hz, 4500
+  messages in 30 s), the main thread's CPU time with the callback cut down to decoding only,
+  less that with a callback that returns at once: 65 us per message, against 3 us per
+  message for the same decoding in a loop. ``make bench-node`` gives the node's CPU share.
 
 Published at every refit (reliable QoS by default):
 
