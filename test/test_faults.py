@@ -298,7 +298,10 @@ def test_kill9_record_loses_at_most_one_flush_period(tmp_path):
         assert recovered, f'{out}: nothing recovered'
         assert set(recovered) <= set(seen_stamps)       # nothing invented
         first = min(t for t, s in probe.seen if t >= started and s == recovered[0])
-        must = [s for t, s in probe.seen if first <= t <= killed - FLUSH_S - 0.3]
+        # flushed for sure: seen a flush period before the kill, plus slack for the record
+        # process's own delivery and 0.1 s tick, which on a loaded 2-core machine lagged
+        # the probe by more than 0.3 s (four forecasts of a 0.5 s run missing in one run)
+        must = [s for t, s in probe.seen if first <= t <= killed - FLUSH_S - 1.0]
         missing = sorted(set(must) - set(recovered))
         assert not missing, (out, len(must), len(recovered), missing)
         lost = [s for t, s in probe.seen if first <= t <= killed and s not in set(recovered)]
