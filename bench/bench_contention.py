@@ -6,10 +6,11 @@ The node's refit with and without a selection job running in another thread.
 The forecaster node (``method: auto``) refits every wave on its executor thread while the
 full backtest and the modal table of a selection job run in a worker thread of the same
 process. This bench times :meth:`AutoForecaster.refit` plus the forecast on the KCS turning
-circle's history (11 variables, 64 waves, one BLAS thread): first alone, then while a second
-thread runs :meth:`AutoForecaster.fit` and :meth:`AutoForecaster.modes` in a loop (the worst
-case: in the node the job starts after a refit and is usually done before the next one),
-for each interpreter switch interval given. Prints median, 90th percentile and maximum [ms].
+circle's history (variables and T_e of ``config/kcs.yaml``, 64 waves, one BLAS thread):
+first alone, then while a second thread runs :meth:`AutoForecaster.fit` and
+:meth:`AutoForecaster.modes` in a loop (the worst case: in the node the job starts after a
+refit and is usually done before the next one), for each interpreter switch interval given.
+Prints median, 90th percentile and maximum [ms].
 
 Usage: ``python bench/bench_contention.py [--refits 60] [--switch-intervals 0.005 0.0005]``.
 """
@@ -26,11 +27,10 @@ os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
 import numpy as np  # noqa: E402  (after the thread setting)
 from ship_dmd_forecast.auto import AutoForecaster  # noqa: E402
 from ship_dmd_forecast.bagio.resample import resample_bag  # noqa: E402
+import yaml  # noqa: E402
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-VARIABLES = ['x', 'y', 'z', 'u', 'v', 'w', 'pitch', 'roll', 'drift_angle', 'thrust', 'torque']
 SAMPLES_PER_WAVE = 32
-ENCOUNTER_PERIOD_S = 1.32
 HISTORY_WAVES = 66
 
 
@@ -53,10 +53,13 @@ def main():
     parser.add_argument('--refits', type=int, default=60)
     parser.add_argument('--switch-intervals', type=float, nargs='+', default=[0.005, 0.0005])
     args = parser.parse_args()
-    dt = ENCOUNTER_PERIOD_S / SAMPLES_PER_WAVE
-    series = resample_bag(ROOT / 'bags' / 'kcs_turning_circle', VARIABLES,
+    case = yaml.safe_load((ROOT / 'config' / 'kcs.yaml').read_text(encoding='utf-8'))
+    case = case['forecaster']['ros__parameters']
+    dt = case['encounter_period'] / SAMPLES_PER_WAVE
+    series = resample_bag(ROOT / 'bags' / 'kcs_turning_circle', case['variables'],
                           samples_per_wave=SAMPLES_PER_WAVE,
-                          encounter_period_s=ENCOUNTER_PERIOD_S, max_gap_s=0.2).values
+                          encounter_period_s=case['encounter_period'],
+                          max_gap_s=case['max_gap_s']).values
     series = series[:HISTORY_WAVES * SAMPLES_PER_WAVE + args.refits]
     history = series[:HISTORY_WAVES * SAMPLES_PER_WAVE]
     model = AutoForecaster(samples_per_wave=SAMPLES_PER_WAVE, now=4).fit(history, dt)

@@ -277,6 +277,11 @@ class ForecastEngine:
         return self.config['now'] * self.config['samples_per_wave']
 
     @property
+    def refit_period(self):
+        """Grid rows between refits = refit_every * samples_per_wave."""
+        return self.config['refit_every'] * self.config['samples_per_wave']
+
+    @property
     def encounter_period(self):
         """Encounter period in use [s], or None while it is being estimated."""
         if self.grid.dt is None:
@@ -427,7 +432,7 @@ class ForecastEngine:
         reason = grid.push(kind, stamp, fields)
         if self.config['encounter_period'] <= 0.0:
             self._follow_estimate()
-        period = self.config['refit_every'] * self.config['samples_per_wave']
+        period = self.refit_period
         while grid.step():
             index = grid.rows - 1
             self.skill.observe(index, grid.ring.last()[1], grid.segment)
@@ -471,8 +476,7 @@ class ForecastEngine:
             return None
         ahead = max(0, self._minimum_rows - grid.ring.count - 1)
         if self._last_fit_segment == grid.segment:
-            period = self.config['refit_every'] * self.config['samples_per_wave']
-            ahead = max(ahead, self._last_fit_row + period - grid.rows)
+            ahead = max(ahead, self._last_fit_row + self.refit_period - grid.rows)
         return start + int((ahead - 1) * grid.dt * NS)
 
     def close(self):

@@ -164,6 +164,26 @@ def cdr_layout(kind, body):
     raise ValueError(f'unknown input kind {kind!r}; expected one of {sorted(TOPICS)}')
 
 
+#: The header stamp (sec, nanosec) that opens the body of every input message.
+_CDR_STAMP = struct.Struct('<iI')
+
+
+def stamp_from_cdr(raw):
+    """
+    Return the header stamp [ns] of one serialized input message, or None.
+
+    None when the message is not little-endian plain CDR or too short to hold a stamp (the
+    full reading, :func:`fields_from_cdr` or rclpy's, then decides what it is).
+    """
+    if bytes(raw[:2]) != CDR_LE:
+        return None
+    try:
+        sec, nanosec = _CDR_STAMP.unpack_from(raw, 4)
+    except struct.error:
+        return None
+    return sec * NS + nanosec
+
+
 def fields_from_cdr(kind, raw):
     """
     Return the stamp and field vector of one serialized message, or None if not plain CDR LE.

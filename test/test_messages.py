@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import JointState
-from ship_dmd_forecast.messages import fields_from_cdr, fields_from_message, stamp_ns
+from ship_dmd_forecast.messages import fields_from_cdr, fields_from_message, stamp_from_cdr
+from ship_dmd_forecast.messages import stamp_ns
 
 
 def _odometry(rng, frame_id, child):
@@ -63,6 +64,14 @@ def test_fields_from_cdr_equal_full_deserialization(kind, msg):
     full = deserialize_message(raw, type(msg))
     assert stamp == stamp_ns(full)
     np.testing.assert_array_equal(fields, fields_from_message(kind, full))
+
+
+@pytest.mark.parametrize('kind, msg', list(_cases()))
+def test_stamp_from_cdr_equals_full_deserialization(kind, msg):
+    raw = serialize_message(msg)
+    assert stamp_from_cdr(raw) == stamp_ns(deserialize_message(raw, type(msg)))
+    assert stamp_from_cdr(raw[:11]) is None                      # too short for a stamp
+    assert stamp_from_cdr(b'\x00\x00' + raw[2:]) is None         # CDR big-endian
 
 
 def test_non_finite_fields_are_returned_for_the_grid_to_reject():

@@ -86,7 +86,6 @@ reported as stale.
 
 """
 import array
-import struct
 import sys
 import time
 
@@ -109,16 +108,14 @@ from ship_dmd_forecast.blas import limit_blas_threads
 from ship_dmd_forecast.config import PARAMETERS, SCHEMA, validate
 from ship_dmd_forecast.engine import ForecastEngine
 from ship_dmd_forecast.executable import ros_session, run_main, spin
-from ship_dmd_forecast.messages import CDR_LE, fields_from_cdr, fields_from_message, NS
-from ship_dmd_forecast.messages import stamp_ns
+from ship_dmd_forecast.messages import fields_from_cdr, fields_from_message, NS
+from ship_dmd_forecast.messages import stamp_from_cdr, stamp_ns
 from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 NODE_NAME = 'forecaster'
 #: Input messages queued at most before the queue is offered to the engine (module notes).
 INPUT_BATCH = 64
-#: The header stamp (sec, nanosec) at the start of a plain CDR body.
-_CDR_STAMP = struct.Struct('<iI')
 #: ROS message type of each input kind.
 MESSAGE_TYPES = {'odometry': Odometry, 'rudder': JointState, 'propeller': WrenchStamped}
 _ROS_TYPES = {int: ParameterType.PARAMETER_INTEGER, float: ParameterType.PARAMETER_DOUBLE,
@@ -431,23 +428,17 @@ class ForecasterNode(LifecycleNode):
     def _below_refit_bound(self, raw):
         """Return True if a serialized message cannot bring on the next refit (module notes)."""
         bound = self._refit_bound_ns
-        if bound is None or raw[:2] != CDR_LE:
+        if bound is None:
             return False
-        try:
-            sec, nanosec = _CDR_STAMP.unpack_from(raw, 4)
-        except struct.error:
-            return False            # malformed: offered at once, to be rejected
-        return sec * NS + nanosec < bound
+        stamp = stamp_from_cdr(raw)     # None: offered at once, to be decoded or rejected
+        return stamp is not None and stamp < bound
 
     def offer_queued(self):
         """Offer the queued input messages to the engine, oldest first."""
         queue, self._queue = self._queue, []
         for kind, raw, received in queue:
-            if self.engine is None:
-                return
             self._offer(kind, raw, received)
-        engine = self.engine
-        self._refit_bound_ns = None if engine is None else engine.refit_bound_ns()
+        self._refit_bound_ns = self.engine.refit_bound_ns()
 
     def _offer(self, kind, raw, received):
         engine = self.engine
