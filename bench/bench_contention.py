@@ -1,20 +1,22 @@
 # Copyright 2026 ship_dmd_forecast contributors
 # SPDX-License-Identifier: Apache-2.0
 """
-The node's refit with and without a selection job running in another thread.
+The node's refit with and without a selection job running in another thread or process.
 
 The forecaster node (``method: auto``) refits every wave on its executor thread while the
-full backtest and the modal table of a selection job run in a worker thread of the same
-process. This bench times :meth:`AutoForecaster.refit` plus the forecast on the KCS turning
-circle's history (variables and T_e of ``config/kcs.yaml``, 64 waves, one BLAS thread):
-first alone, then while a second thread runs :meth:`AutoForecaster.fit` and
-:meth:`AutoForecaster.modes` in a loop (the worst case: in the node the job starts after a
+full backtest and the modal table of a selection job run in a worker process (the node's
+default in :class:`ship_dmd_forecast.engine.ForecastEngine`; a worker thread before).
+This bench times :meth:`AutoForecaster.refit` plus the forecast on the KCS turning circle's
+history (variables and T_e of ``config/kcs.yaml``, 64 waves, one BLAS thread): alone, then
+while a worker thread, then a worker process, runs :meth:`AutoForecaster.fit` and
+:meth:`AutoForecaster.modes` in a loop (the worst case: in the node a job starts after a
 refit and is usually done before the next one), for each interpreter switch interval given.
-Prints median, 90th percentile and maximum [ms].
+Prints median, 90th and 99th percentiles and maximum [ms].
 
 Usage: ``python bench/bench_contention.py [--refits 60] [--switch-intervals 0.005 0.0005]``.
 """
 import argparse
+import multiprocessing
 import os
 import pathlib
 import sys
@@ -32,6 +34,8 @@ import yaml  # noqa: E402
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 SAMPLES_PER_WAVE = 32
 HISTORY_WAVES = 66
+#: Wait for a worker process's imports before timing [s].
+PROCESS_START_S = 3.0
 
 
 def refit_times(model, series, dt, count, pause_s=0.02):
@@ -45,6 +49,12 @@ def refit_times(model, series, dt, count, pause_s=0.02):
         times.append(time.perf_counter() - start)
         time.sleep(pause_s)
     return np.array(times)
+
+
+def selection_jobs(history, dt, stop):
+    """Run full backtests and modal tables on ``history`` until ``stop`` is set."""
+    while not stop.is_set():
+        AutoForecaster(samples_per_wave=SAMPLES_PER_WAVE, now=4).fit(history, dt).modes()
 
 
 def main():
@@ -63,28 +73,28 @@ def main():
     series = series[:HISTORY_WAVES * SAMPLES_PER_WAVE + args.refits]
     history = series[:HISTORY_WAVES * SAMPLES_PER_WAVE]
     model = AutoForecaster(samples_per_wave=SAMPLES_PER_WAVE, now=4).fit(history, dt)
-    stop = threading.Event()
-
-    def selection_jobs():
-        while not stop.is_set():
-            AutoForecaster(samples_per_wave=SAMPLES_PER_WAVE, now=4).fit(history, dt).modes()
-
-    print(f'KCS refit + forecast, {args.refits} refits per case [ms]: median / p90 / max')
+    print(f'KCS refit + forecast, {args.refits} refits per case [ms]: '
+          'median / p90 / p99 / max')
+    spawn = multiprocessing.get_context('spawn')
     for interval in args.switch_intervals:
         sys.setswitchinterval(interval)
-        alone = refit_times(model, series, dt, args.refits // 2)
-        stop.clear()
-        worker = threading.Thread(target=selection_jobs)
-        worker.start()
-        try:
-            loaded = refit_times(model, series, dt, args.refits)
-        finally:
-            stop.set()
-            worker.join()
-        for label, times in (('alone', alone), ('with a selection job', loaded)):
-            print(f'switch interval {interval * 1e3:.1f} ms, {label:21s}'
+        rows = [('alone', refit_times(model, series, dt, args.refits))]
+        for label, context in (('beside a thread', threading), ('beside a process', spawn)):
+            stop = context.Event()
+            worker = (context.Thread if context is threading else context.Process)(
+                target=selection_jobs, args=(history, dt, stop))
+            worker.start()
+            try:
+                if context is spawn:
+                    time.sleep(PROCESS_START_S)     # its imports are not the contention
+                rows.append((label, refit_times(model, series, dt, args.refits)))
+            finally:
+                stop.set()
+                worker.join()
+        for label, times in rows:
+            print(f'switch interval {interval * 1e3:.1f} ms, {label:17s}'
                   f' {np.median(times) * 1e3:6.1f} / {np.percentile(times, 90) * 1e3:6.1f}'
-                  f' / {times.max() * 1e3:6.1f}')
+                  f' / {np.percentile(times, 99) * 1e3:6.1f} / {times.max() * 1e3:6.1f}')
     return 0
 
 

@@ -14,12 +14,13 @@ For each executor (``single_threaded``, ``events``), in one run:
    propeller 50 Hz) and per method (``auto``, the shipped one, and ``paper`` as the
    baseline in the same run): the first ``history_waves + 2`` encounter waves of the bag are
    replayed fast so the history is full, then the bag goes on at rate 1 and the
-   forecaster's user + system CPU time (``/proc/PID/stat``) over ``--nominal-duration``
-   seconds is divided by the wall time. The refit-to-publish p99 and the median fit time
-   are read from the same process's last ``/diagnostics`` (over all its refits, fast
-   phase included; with the default ``--warm-wall`` of 90 s the KCS history fills at rate 1,
-   so every KCS refit is at the nominal rate: a faster fill lets the selection job of one
-   wave still run at the next refit, which is not the nominal case); the target for
+   forecaster's user + system CPU time (``/proc/PID/stat``, its selection worker process
+   included) over ``--nominal-duration`` seconds is divided by the wall time. The
+   refit-to-publish p99 and the median fit time are read from the same process's last
+   ``/diagnostics`` (over all its refits, fast phase included; with the default
+   ``--warm-wall`` of 90 s the KCS history fills at rate 1, so every KCS refit is at the
+   nominal rate: a faster fill lets the selection job of one wave still run at the next
+   refit, which is not the nominal case); the target for
    ``auto`` on KCS is p99 <= 3x the median fit.
 3. The floor of that CPU share, first: a node that only receives the KCS topics at rate 1
    (events executor, the forecaster's input QoS, callbacks that do nothing), with raw
@@ -57,10 +58,27 @@ def config(name):
 
 
 def cpu_seconds(pid):
-    """Return user + system CPU time [s] of process ``pid``."""
+    """
+    Return user + system CPU time [s] of process ``pid`` and its live descendants.
+
+    The descendants are the forecaster's selection worker process (and the resource tracker
+    of its ``multiprocessing`` context): their time is the node's too.
+    """
+    total = 0.0
     with open(f'/proc/{pid}/stat', encoding='ascii') as stat:
         fields = stat.read().rsplit(')', 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+    total += (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+    for task in Path(f'/proc/{pid}/task').iterdir():
+        try:
+            children = (task / 'children').read_text(encoding='ascii').split()
+        except OSError:             # the thread or the process ended meanwhile
+            continue
+        for child in children:
+            try:
+                total += cpu_seconds(int(child))
+            except OSError:
+                pass
+    return total
 
 
 class Probe:
@@ -88,6 +106,11 @@ class Probe:
         deadline = time.monotonic() + seconds
         while time.monotonic() < deadline:
             rclpy.spin_once(self.node, timeout_sec=0.05)
+
+
+def parameters(args):
+    """Return the ``-p NAME:=VALUE`` arguments of ``--param`` for every forecaster."""
+    return [word for value in args.param for word in ('-p', value)]
 
 
 def start_forecaster(params, executor, log, extra=()):
@@ -119,7 +142,7 @@ def stop(proc):
 def latency_phase(probe, executor, args, logdir):
     """Replay the 5415M bag fast; return the forecaster's latency figures."""
     with open(logdir / f'latency_{executor}.log', 'w') as log:
-        node = start_forecaster('5415m.yaml', executor, log)
+        node = start_forecaster('5415m.yaml', executor, log, parameters(args))
         player = replay(args.bag_5415m, args.fast_rate, args.fast_start, args.fast_duration,
                         ['/ship/odometry', '/ship/rudder'], log)
         probe.status = None
@@ -152,7 +175,8 @@ def nominal_phase(probe, executor, params, method, bag, topics, args, logdir):
     warm_s = values['encounter_period'] * (values['history_waves'] + 2)
     warm_rate = max(1.0, warm_s / args.warm_wall)
     with open(logdir / f'nominal_{executor}_{params}_{method}.log', 'w') as log:
-        node = start_forecaster(params, executor, log, ['-p', f'method:={method}'])
+        node = start_forecaster(params, executor, log,
+                                parameters(args) + ['-p', f'method:={method}'])
         player = replay(bag, warm_rate, 0.0, warm_s, topics, log)
         probe.spin_while(player, warm_s / warm_rate + 60)
         player = replay(bag, 1.0, warm_s, args.nominal_duration + 5.0, topics, log)
@@ -220,6 +244,13 @@ def main(argv=None):
                         help='wall seconds of CPU measurement per bag, method and executor')
     parser.add_argument('--executors', nargs='+', default=['single_threaded', 'events'])
     parser.add_argument('--methods', nargs='+', default=['auto', 'paper'])
+    parser.add_argument('--bags', nargs='+', default=['5415M', 'KCS'], choices=['5415M', 'KCS'],
+                        help='bags of the nominal-rate phase')
+    parser.add_argument('--no-latency', action='store_true',
+                        help='skip the fast-replay latency phase')
+    parser.add_argument('--param', action='append', default=[], metavar='NAME:=VALUE',
+                        help='a parameter of every forecaster started (repeatable), e.g. '
+                        'selection_worker:=thread')
     args = parser.parse_args(argv)
     if 'ROS_DOMAIN_ID' not in os.environ:
         print('bench_node: run it through scripts/isolated.sh (make bench-node)',
@@ -237,8 +268,11 @@ def main(argv=None):
         for raw in (True, False):
             floors[raw] = floor_phase(probe, args.bag_kcs, bags[1][3], raw, args, logdir)
         for executor in args.executors:
-            latency[executor] = latency_phase(probe, executor, args, logdir)
+            if not args.no_latency:
+                latency[executor] = latency_phase(probe, executor, args, logdir)
             for label, params, bag, topics in bags:
+                if label not in args.bags:
+                    continue
                 for method in args.methods:
                     share, status = nominal_phase(probe, executor, params, method, bag,
                                                   topics, args, logdir)

@@ -41,6 +41,8 @@ DEFAULT_VARIABLES = ('surge', 'sway', 'heave', 'roll', 'pitch', 'yaw', 'rudder')
 QOS_CHOICES = ('sensor_data', 'reliable', 'system_default')
 #: Executors the node's ``main()`` can spin.
 EXECUTORS = ('single_threaded', 'events')
+#: Values of ``selection_worker``: where ``method: auto`` runs its selection jobs.
+SELECTION_WORKERS = ('process', 'thread')
 #: Forecasting methods of the node: the self-tuning forecaster, or the paper's fixed ADMD.
 METHODS = ('auto', 'paper')
 #: What a run-time change of a parameter rebuilds (see the module documentation).
@@ -271,6 +273,10 @@ PARAMETERS = (
        'see bench/bench_node.py) or single_threaded', choices=EXECUTORS, read_only=True),
     _p('blas_threads', int, 1, 'threads', 'BLAS threads of the process (0 = library default)',
        low=0, high=64, read_only=True),
+    _p('selection_worker', str, 'process', '',
+       'where method auto runs its full backtests: process (a worker process: no GIL '
+       'shared with the refit, see ship_dmd_forecast.engine) or thread',
+       choices=SELECTION_WORKERS, read_only=True),
     _p('autostart', bool, True, '',
        'configure and activate the lifecycle node at start-up (false: wait for '
        'change_state)', read_only=True),

@@ -18,26 +18,48 @@ on the newest window (:meth:`AutoForecaster.refit`). Every refit is therefore a 
 the refit-to-publish latency is that of a refit. Reason: the full backtest of KCS costs
 about ten refits and its modal table about a hundred, and both ran on the executor before,
 which made the p99 latency the full backtest's (about 200 ms against a 12 ms median).
-The first forecast of a grid segment waits for the first job, one wave. ``background=True``
-(the node) runs the jobs in one worker thread (numpy and LAPACK release the GIL); with the
-default ``False`` they run at once in the caller, after the refit's callbacks, so offline
-use and the tests see the same schedule and the same numbers, deterministically.
+The first forecast of a grid segment waits for the first job, one wave. With the
+default ``background=False`` the jobs run at once in the caller, after the refit's
+callbacks, so offline use and the tests see the same schedule and the same numbers,
+deterministically.
+
+``background=True`` (the node) runs them in one worker *process*, or with
+``selection_worker: thread`` in a worker thread of this process. Reason for the process:
+numpy and LAPACK release the GIL, but the backtest's Python between their calls holds it,
+and a refit that waits for the GIL at each return from LAPACK is delayed by it. KCS refit
++ forecast, 64 waves, one BLAS thread, 60 refits per case, median / 99th percentile /
+maximum: 10.9 / 15.6 / 16.8 ms alone, 11.6 / 29.8 / 30.5 ms beside a thread running
+selection jobs in a loop, 12.1 / 17.0 / 17.4 ms beside a process doing the same
+(``bench/bench_contention.py --switch-intervals 0.005``). The worker is started with
+``spawn`` (forking a process that runs DDS threads is unsafe) when the first ``auto``
+model is built, so its imports (about a second of CPU) do not delay the first selection.
+It limits its BLAS threads to ``blas_threads``, ignores SIGINT (the node's shutdown stops
+it) and exits within :data:`PARENT_CHECK_S` of its parent's death, also after a SIGKILL. A
+job sends the window to the worker and the fitted model back: under 1 MB and 1 ms of
+pickling for KCS. If the worker dies, its job counts as a fit failure and a new worker
+takes the next one (``selection_workers_started`` in the diagnostics).
 
 The cyclic garbage collector is off from the start of a refit to the return of its
 ``on_forecast`` callback: a full collection walks every tracked object of a ROS process
 (about 65 000, 30-70 ms measured) and, started by an allocation inside a refit, would add
 that to its latency; the deferred collection runs at the next allocation after it.
 """
-from concurrent.futures import Future, ThreadPoolExecutor
+from concurrent.futures import (BrokenExecutor, Future, ProcessPoolExecutor, ThreadPoolExecutor,
+                                wait)
 from dataclasses import dataclass
 import gc
 import math
+import multiprocessing
+import os
+import signal
+import threading
 import time
 
 import numpy as np
 from ship_dmd_forecast.admd import ADMD
 from ship_dmd_forecast.augmentation import history_length
 from ship_dmd_forecast.auto import AutoForecaster
+from ship_dmd_forecast.blas import limit_blas_threads
 from ship_dmd_forecast.config import complete, max_gap_s, restarts, validate
 from ship_dmd_forecast.encounter import EncounterPeriodEstimator
 from ship_dmd_forecast.grid import GridResampler
@@ -137,6 +159,41 @@ class _InlineJobs:
         """Nothing to stop."""
 
 
+#: How often a selection worker process checks that its parent is alive [s].
+PARENT_CHECK_S = 1.0
+
+
+def _exit_with_parent(parent_pid):
+    while os.getppid() == parent_pid:
+        time.sleep(PARENT_CHECK_S)
+    os._exit(0)
+
+
+def _start_worker(parent_pid, blas_threads):
+    """Set up a selection worker process (module notes)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    limit_blas_threads(blas_threads)
+    threading.Thread(target=_exit_with_parent, args=(parent_pid,), daemon=True).start()
+
+
+def _worker_ready():
+    """Do nothing: the first job of a new worker process, which starts it."""
+
+
+def _selection_jobs(worker, blas_threads):
+    """Return the executor of selection jobs: inline (None), thread or process worker."""
+    if worker == 'process':
+        jobs = ProcessPoolExecutor(max_workers=1,
+                                   mp_context=multiprocessing.get_context('spawn'),
+                                   initializer=_start_worker,
+                                   initargs=(os.getpid(), blas_threads))
+        jobs.submit(_worker_ready)
+        return jobs
+    if worker == 'thread':
+        return ThreadPoolExecutor(max_workers=1, thread_name_prefix='selection')
+    return _InlineJobs()
+
+
 @dataclass(frozen=True)
 class _Job:
     future: Future
@@ -206,9 +263,9 @@ class ForecastEngine:
         Parameter values of the contract (:data:`ship_dmd_forecast.config.PARAMETERS`);
         missing ones take their defaults.
     background : bool, optional
-        Run ``method: auto`` selection jobs in a worker thread (default False: in the
-        caller, right after the refit that started them; see the module notes). Call
-        :meth:`close` when done with a background engine.
+        Run ``method: auto`` selection jobs in the worker that ``selection_worker`` names
+        (default False: in the caller, right after the refit that started them; see the
+        module notes). Call :meth:`close` when done with a background engine.
 
     Raises
     ------
@@ -220,8 +277,9 @@ class ForecastEngine:
     def __init__(self, config=None, background=False):
         """Validate ``config``, build the grid, the model and the skill tracker."""
         self.config = complete(config)
-        self._jobs = (ThreadPoolExecutor(max_workers=1, thread_name_prefix='selection')
-                      if background else _InlineJobs())
+        self._worker = self.config['selection_worker'] if background else None
+        self._jobs = None                 # started by the first ``auto`` model
+        self.workers_started = 0
         self.fit_failures = 0
         self.modes_failures = 0
         self._selection_error = None
@@ -329,6 +387,8 @@ class ForecastEngine:
 
     def _build_model(self):
         c = self.config
+        if c['method'] == 'auto' and self._jobs is None:
+            self._start_jobs()
         self.model = self._make_model()
         self._generation += 1
         self._selected_on = None          # grid segment of the model's full (backtested) fit
@@ -479,9 +539,31 @@ class ForecastEngine:
             ahead = max(ahead, self._last_fit_row + self.refit_period - grid.rows)
         return start + int((ahead - 1) * grid.dt * NS)
 
+    def wait_for_selection(self, timeout_s=None):
+        """
+        Block until the pending selection job, if any, is done (offline replays, tests).
+
+        Parameters
+        ----------
+        timeout_s : float, optional
+            Longest wait [s]; None waits as long as the job runs.
+
+        Returns
+        -------
+        bool
+            True if no job is pending or it is done; False after ``timeout_s``.
+
+        """
+        job = self._job
+        if job is None:
+            return True
+        done, _ = wait([job.future], timeout=timeout_s)
+        return bool(done)
+
     def close(self):
         """Stop the selection worker (a running job finishes; pending work is dropped)."""
-        self._jobs.shutdown(wait=False, cancel_futures=True)
+        if self._jobs is not None:
+            self._jobs.shutdown(wait=False, cancel_futures=True)
 
     @property
     def resets(self):
@@ -534,6 +616,9 @@ class ForecastEngine:
             self.fit_failures += 1
             self.last_error = f'full backtest failed: {failure}'
             return
+        except BrokenExecutor as failure:
+            self._restart_worker(failure)
+            return
         if job.segment != self.grid.segment or job.generation != self._generation:
             return                          # a grid reset or a new model since it started
         self.model, self._selected_on, self._refits_since_selection = model, job.segment, 0
@@ -553,9 +638,25 @@ class ForecastEngine:
         last = self._modes_fitted_at
         with_modes = (last is None
                       or self._modes_cost <= self.config['modes_cpu_share'] * (start - last))
-        future = self._jobs.submit(_selection_job, self._make_model(), window, self.grid.dt,
-                                   with_modes)
+        try:
+            future = self._jobs.submit(_selection_job, self._make_model(), window,
+                                       self.grid.dt, with_modes)
+        except BrokenExecutor as failure:     # died between jobs: the next refit retries
+            self._restart_worker(failure)
+            return
         self._job = _Job(future, segment, self._generation, start)
+
+    def _restart_worker(self, failure):
+        """Count a selection job lost with its worker and start a new worker."""
+        self.fit_failures += 1
+        self.last_error = self._selection_error = (f'selection worker died ({failure}); '
+                                                   'started a new one')
+        self._jobs.shutdown(wait=False, cancel_futures=True)
+        self._start_jobs()
+
+    def _start_jobs(self):
+        self._jobs = _selection_jobs(self._worker, self.config['blas_threads'])
+        self.workers_started += self._worker == 'process'
 
     def _refit(self):
         stamps, window = self.grid.ring.window()
@@ -714,6 +815,7 @@ class ForecastEngine:
             ('gaps_bridged', str(grid.gaps_bridged)),
             ('fit_failures', str(self.fit_failures)),
             ('modes_failures', str(self.modes_failures)),
+            ('selection_workers_started', str(self.workers_started)),
             ('nonfinite_forecasts', str(self.nonfinite_forecasts)),
             ('internal_errors', str(self.internal_errors)),
             ('skill_forecasts_scored', str(skill.completed)),

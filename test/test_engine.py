@@ -2,13 +2,17 @@
 # SPDX-License-Identifier: Apache-2.0
 """The ROS-free online forecaster: reconfiguration, re-gridding, faults and health (no rclpy)."""
 import math
+import multiprocessing
+import os
+import signal
 import subprocess
 import sys
+import time
 
 import numpy as np
 import pytest
 from ship_dmd_forecast.admd import ADMD
-from ship_dmd_forecast.engine import ERROR, ForecastEngine, OK, WARN
+from ship_dmd_forecast.engine import ERROR, ForecastEngine, OK, PARENT_CHECK_S, WARN
 
 NS = 1_000_000_000
 VARIABLES = ['heave', 'pitch', 'rudder']
@@ -258,3 +262,102 @@ def test_messages_below_the_refit_bound_never_refit_and_queueing_changes_nothing
         assert np.array_equal(a.values, b.values)
     assert queued.grid.rejected == one_by_one.grid.rejected
     assert queued.resets == one_by_one.resets == 1
+
+
+def worker_processes():
+    """Return the live selection worker processes this process started."""
+    return {p.pid for p in multiprocessing.active_children()}
+
+
+def auto_engine(worker):
+    """Return a ``method: auto`` engine of the synthetic record; jobs in ``worker`` or inline."""
+    return ForecastEngine({'variables': VARIABLES, 'encounter_period': 2.0, 'max_gap_s': 0.5,
+                           'method': 'auto', 'history_waves': 12, 'now': 1,
+                           'reselect_every': 2, 'blas_threads': 0,
+                           'selection_worker': worker or 'process'},
+                          background=worker is not None)
+
+
+def feed_settled(engine, items, results):
+    """Push messages, letting each selection job finish before the next message."""
+    for kind, stamp, fields in items:
+        engine.push(kind, stamp, fields, on_forecast=results.append)
+        assert engine.wait_for_selection(timeout_s=120)
+
+
+def test_selection_in_a_worker_process_gives_the_inline_forecasts():
+    """Jobs in a worker process, each done before the next refit, change no forecast."""
+    items = messages(0.0, 60.0, 2.0)
+    inline, worker = [], []
+    feed_settled(auto_engine(None), items, inline)
+    engine = auto_engine('process')
+    try:
+        feed_settled(engine, items, worker)
+        report = values(engine.status())
+    finally:
+        engine.close()
+    assert len(inline) >= 5 and len(worker) == len(inline)
+    for a, b in zip(inline, worker):
+        assert a.stamp_ns == b.stamp_ns
+        # one BLAS library in both processes; a last-bit tolerance for its threading
+        np.testing.assert_allclose(b.values, a.values, rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(b.upper, a.upper, rtol=1e-9, atol=1e-12)
+    assert report['selection_workers_started'] == '1' and report['fit_failures'] == '0'
+
+
+def test_a_dead_selection_worker_is_counted_and_replaced():
+    """SIGINT leaves the worker alone; after SIGKILL a new worker takes over the jobs."""
+    before = worker_processes()
+    engine = auto_engine('process')
+    try:
+        items = messages(0.0, 80.0, 2.0)
+        results = []
+        feed_settled(engine, items[:len(items) // 2], results)
+        published = len(results)
+        (pid,) = worker_processes() - before
+        os.kill(pid, signal.SIGINT)
+        feed_settled(engine, items[len(items) // 2:len(items) * 5 // 8], results)
+        assert values(engine.status())['selection_workers_started'] == '1'
+        os.kill(pid, signal.SIGKILL)
+        errors = []
+        for kind, stamp, fields in items[len(items) * 5 // 8:]:
+            engine.push(kind, stamp, fields, on_forecast=results.append)
+            engine.wait_for_selection(timeout_s=120)
+            errors.append(engine.last_error)
+        report = values(engine.status())
+    finally:
+        engine.close()
+    assert published >= 3 and len(results) > published + 10    # forecasting went on
+    assert report['selection_workers_started'] == '2'
+    assert int(report['fit_failures']) == 1
+    assert any(e and e.startswith('selection worker died') for e in errors)
+    assert results[-1].upper is not None
+
+
+def test_the_selection_worker_exits_with_its_parent():
+    """A worker whose parent is killed with SIGKILL exits within a few parent checks."""
+    code = ('import multiprocessing, sys, time\n'
+            'from ship_dmd_forecast.engine import ForecastEngine\n'
+            "e = ForecastEngine({'method': 'auto'}, background=True)\n"
+            'while not multiprocessing.active_children(): time.sleep(0.05)\n'
+            'print(multiprocessing.active_children()[0].pid, flush=True)\n'
+            'time.sleep(120)\n')
+    parent = subprocess.Popen([sys.executable, '-c', code], stdout=subprocess.PIPE, text=True)
+    try:
+        pid = int(parent.stdout.readline())
+    finally:
+        parent.kill()
+        parent.wait()
+    deadline = time.monotonic() + 10 * PARENT_CHECK_S + 5.0
+    while time.monotonic() < deadline and process_alive(pid):
+        time.sleep(0.1)
+    assert not process_alive(pid)
+
+
+def process_alive(pid):
+    """Return True if ``pid`` runs (a zombie, exited but not reaped, does not)."""
+    try:
+        with open(f'/proc/{pid}/stat', encoding='ascii') as stat:
+            return stat.read().rsplit(')', 1)[1].split()[0] != 'Z'
+    except FileNotFoundError:
+        return False

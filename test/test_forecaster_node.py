@@ -345,10 +345,12 @@ def test_auto_method_equals_the_offline_auto_forecaster(ros_context, synthetic_b
         node.destroy_node()
 
 
-def test_auto_method_with_background_selection(ros_context, synthetic_bag):
-    """The full backtests run in a worker thread; forecasts, bands and modes still go out."""
-    node = make_node(background_selection=True, encounter_period=2.0, max_gap_s=0.25,
-                     method='auto', history_waves=12, now=2, reselect_every=2)
+@pytest.mark.parametrize('background', ['process', 'thread'])
+def test_auto_method_with_background_selection(ros_context, synthetic_bag, background):
+    """The full backtests run in a worker; forecasts, bands and modes still go out."""
+    node = make_node(background_selection=True, selection_worker=background,
+                     encounter_period=2.0, max_gap_s=0.25, method='auto', history_waves=12,
+                     now=2, reselect_every=2)
     lower, upper = Recorder(), Recorder()
     node.pub_lower, node.pub_upper = lower, upper
     try:

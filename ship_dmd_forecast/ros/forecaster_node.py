@@ -193,9 +193,10 @@ class ForecasterNode(LifecycleNode):
     Parameters
     ----------
     background_selection : bool, optional
-        Run the ``method: auto`` full backtests in a worker thread, off the refit path
-        (default True; False runs them in the executor right after the refit, for tests
-        that need a deterministic schedule; :mod:`ship_dmd_forecast.engine`).
+        Run the ``method: auto`` full backtests off the refit path, in the worker that the
+        ``selection_worker`` parameter names (default True; False runs them in the executor
+        right after the refit, for tests that need a deterministic schedule;
+        :mod:`ship_dmd_forecast.engine`).
     **kwargs
         Passed to :class:`rclpy.lifecycle.LifecycleNode` (e.g. ``parameter_overrides``).
 
