@@ -292,7 +292,7 @@ def main(argv=None):
     print(f'\nNominal rates (history filled first, then {args.nominal_duration:g} s at '
           'rate 1):')
     print(f"{'executor':16s} {'bag':5s} {'method':6s} {'CPU % core':>10s} {'refits':>6s} "
-          f"{'p99 refit->publish ms':>21s} {'median fit ms':>13s} {'p99 / fit':>9s} "
+          f"{'refit->publish ms':>17s} {'fit ms':>13s} {'p99 / median fit':>16s} "
           f"{'buffer':>6s}")
     for executor, label, method, share, status in nominal:
         p99 = status.get('refit_to_publish_ms_p99', 'n/a')
@@ -301,10 +301,13 @@ def main(argv=None):
             ratio = f'{float(p99) / float(fit):.2f}'
         except ValueError:
             ratio = 'n/a'
+        total = f"{status.get('refit_to_publish_ms_median', 'n/a')} / {p99}"
+        fits = f"{fit} / {status.get('fit_latency_ms_p99', 'n/a')}"
         refits = status.get('forecasts_published', 'n/a')
         fill = status.get('buffer_fill', 'n/a')
         print(f'{executor:16s} {label:5s} {method:6s} {100 * share:10.1f} {refits:>6s} '
-              f'{p99:>21s} {fit:>13s} {ratio:>9s} {fill:>6s}')
+              f'{total:>17s} {fits:>13s} {ratio:>16s} {fill:>6s}')
+    print('(median / p99 over the refits; p99 refit->publish over the median fit)')
     print(f'floor, a node that only receives the KCS topics at rate 1 (events executor): '
           f'{100 * floors[True]:.1f} % raw, {100 * floors[False]:.1f} % deserialized by rclpy')
     for executor in args.executors:

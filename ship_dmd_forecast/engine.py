@@ -33,11 +33,20 @@ selection jobs in a loop, 12.1 / 17.0 / 17.4 ms beside a process doing the same
 (``bench/bench_contention.py --switch-intervals 0.005``). The worker is started with
 ``spawn`` (forking a process that runs DDS threads is unsafe) when the first ``auto``
 model is built, so its imports (about a second of CPU) do not delay the first selection.
-It limits its BLAS threads to ``blas_threads``, ignores SIGINT (the node's shutdown stops
-it) and exits within :data:`PARENT_CHECK_S` of its parent's death, also after a SIGKILL. A
-job sends the window to the worker and the fitted model back: under 1 MB and 1 ms of
-pickling for KCS. If the worker dies, its job counts as a fit failure and a new worker
-takes the next one (``selection_workers_started`` in the diagnostics).
+It runs at :data:`WORKER_NICENESS` above the node's niceness (the refit, on the executor,
+comes first when both want a core; the job has a few waves to finish), limits its BLAS
+threads to ``blas_threads``, ignores SIGINT (the node's shutdown stops it) and exits
+within :data:`PARENT_CHECK_S` of its parent's death, also after a SIGKILL. A job sends the
+window to the worker and the fitted model back: under 1 MB and 1 ms of pickling for KCS.
+If the worker dies, its job counts as a fit failure and a new worker takes the next one
+(``selection_workers_started`` in the diagnostics). In the node at nominal rates the jobs
+are rare (a backtest every ``reselect_every`` waves, a modal table within
+``modes_cpu_share``) and the two workers measured alike: KCS ``auto``, ``make bench-node``
+with ``--bags KCS --methods auto``, thread and process in turn, 4 pairs (the process
+niced in the last 2): CPU 10.1-11.1 %
+against 10.3-12.2 % of a core, p99 refit-to-publish 2.1-3.0 against 2.0-3.0 times the
+median fit. The process stays the default for its isolation; ``thread`` saves its memory
+(about 90 MB resident).
 
 The cyclic garbage collector is off from the start of a refit to the return of its
 ``on_forecast`` callback: a full collection walks every tracked object of a ROS process
@@ -161,6 +170,8 @@ class _InlineJobs:
 
 #: How often a selection worker process checks that its parent is alive [s].
 PARENT_CHECK_S = 1.0
+#: Niceness the selection worker process adds to its own (module notes).
+WORKER_NICENESS = 10
 
 
 def _exit_with_parent(parent_pid):
@@ -172,6 +183,7 @@ def _exit_with_parent(parent_pid):
 def _start_worker(parent_pid, blas_threads):
     """Set up a selection worker process (module notes)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    os.nice(WORKER_NICENESS)
     limit_blas_threads(blas_threads)
     threading.Thread(target=_exit_with_parent, args=(parent_pid,), daemon=True).start()
 
