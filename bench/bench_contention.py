@@ -79,14 +79,14 @@ def main():
     for interval in args.switch_intervals:
         sys.setswitchinterval(interval)
         rows = [('alone', refit_times(model, series, dt, args.refits))]
-        for label, context in (('beside a thread', threading), ('beside a process', spawn)):
-            stop = context.Event()
-            worker = (context.Thread if context is threading else context.Process)(
-                target=selection_jobs, args=(history, dt, stop))
+        for label, event, start, worker_class in (
+                ('beside a thread', threading.Event, 0.0, threading.Thread),
+                ('beside a process', spawn.Event, PROCESS_START_S, spawn.Process)):
+            stop = event()
+            worker = worker_class(target=selection_jobs, args=(history, dt, stop))
             worker.start()
             try:
-                if context is spawn:
-                    time.sleep(PROCESS_START_S)     # its imports are not the contention
+                time.sleep(start)                   # a process's imports are not contention
                 rows.append((label, refit_times(model, series, dt, args.refits)))
             finally:
                 stop.set()

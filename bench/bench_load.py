@@ -10,7 +10,8 @@ while ``replay`` publishes ``bags/kcs_short`` (``--duration`` scaled so each run
 count: messages published vs received (the cumulative ``messages_received`` counters of the
 last status, taken after the replay ended), grid resets by reason, gaps bridged, rejected
 messages, forecasts published, refit-to-publish p99 and the forecaster's CPU time
-(``/proc``). ``--method`` sets the forecaster's method (default: the config's). Run under
+(``/proc``, its selection worker process included: ``bench_node.cpu_seconds``).
+``--method`` sets the forecaster's method (default: the config's). Run under
 scripts/isolated.sh (``make bench-load``)::
 
     scripts/isolated.sh .venv/bin/python bench/bench_load.py [--rates 1 10 60] [--method paper]
@@ -24,21 +25,11 @@ import sys
 import tempfile
 import time
 
+from bench_node import cpu_seconds, executable
+
 ROOT = Path(__file__).resolve().parents[1]
 BAG = ROOT / 'bags' / 'kcs_short'
 TOPICS = ('/ship/odometry', '/ship/propeller')
-
-
-def exe(name):
-    """Return the installed executable ``name`` (after ``make build``)."""
-    from ament_index_python.packages import get_package_prefix
-    return str(Path(get_package_prefix('ship_dmd_forecast'), 'lib', 'ship_dmd_forecast', name))
-
-
-def cpu_s(pid):
-    """Return user + system CPU time [s] of a process from /proc."""
-    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
 
 
 def diagnostics(bag):
@@ -59,20 +50,20 @@ def run(rate, qos, wall_s, work, method=None):
     duration = min(120.0, wall_s * rate)
     out = work / f'rec_{rate:g}_{qos}'
     extra = ['-p', f'method:={method}'] if method else []
-    fc = subprocess.Popen([exe('forecaster'), '--ros-args', '--params-file',
+    fc = subprocess.Popen([executable('forecaster'), '--ros-args', '--params-file',
                            str(ROOT / 'install/ship_dmd_forecast/share/ship_dmd_forecast/'
                                'config/kcs.yaml'), '-p', f'input_qos:={qos}', *extra],
                           stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
-    rec = subprocess.Popen([exe('record'), str(out)], stdout=subprocess.DEVNULL)
+    rec = subprocess.Popen([executable('record'), str(out)], stdout=subprocess.DEVNULL)
     time.sleep(3.0)
-    cpu0 = cpu_s(fc.pid)
+    cpu0 = cpu_seconds(fc.pid)
     start = time.monotonic()
-    rep = subprocess.run([exe('replay'), str(BAG), '--rate', str(rate), '--duration',
+    rep = subprocess.run([executable('replay'), str(BAG), '--rate', str(rate), '--duration',
                           str(duration), '--topics', *TOPICS, '--wait-subscribers', '10',
                           '--qos', 'reliable'], capture_output=True, text=True)
     elapsed = time.monotonic() - start
     time.sleep(2.5)
-    cpu = cpu_s(fc.pid) - cpu0
+    cpu = cpu_seconds(fc.pid) - cpu0
     fc.send_signal(signal.SIGTERM)
     fc.wait(20)
     rec.send_signal(signal.SIGTERM)

@@ -64,10 +64,8 @@ def cpu_seconds(pid):
     The descendants are the forecaster's selection worker process (and the resource tracker
     of its ``multiprocessing`` context): their time is the node's too.
     """
-    total = 0.0
-    with open(f'/proc/{pid}/stat', encoding='ascii') as stat:
-        fields = stat.read().rsplit(')', 1)[1].split()
-    total += (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+    fields = Path(f'/proc/{pid}/stat').read_text(encoding='ascii').rsplit(')', 1)[1].split()
+    total = (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
     for task in Path(f'/proc/{pid}/task').iterdir():
         try:
             children = (task / 'children').read_text(encoding='ascii').split()
