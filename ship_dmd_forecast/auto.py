@@ -105,6 +105,39 @@ Decisions and their reasons:
   (``test_auto.py``); applying the plain-error rule to every fit instead made clean 5415M at
   NOW 4 worse than the VAR (0.887 against 0.852, 1001 windows of the study), because a
   long-memory model's mean error is dominated by a few windows where its median is better.
+* **Bounded forecasts: growing fits are damped** (:func:`free_growth`, :func:`damped`). A
+  least-squares VAR is not stable by construction, and the backtests cannot warn of an
+  unstable final fit when the data that make it unstable are the last waves of the
+  history. On the 5415M bags this happens in windows that end a few waves after the
+  record's largest rudder excursions (at or near the 35 deg limit, where the autopilot
+  loop is no longer linear): eigenvalues up to ``|lambda|`` 1.067 per step, and forecasts
+  off by 10^3 deviations at NOW 4 (committed bag, windows ending at samples 9660 and 9667;
+  NRMSE at NOW 4 2186 and 709, the study's VAR baseline likewise). So the final forecast of
+  every candidate is checked: the growth of its free response over the horizon, in units
+  of each variable's deviation and with drifting variables by their increments. Measured
+  on 40 windows each (seed 11) of the clean 5415M, KCS turning circle and basin bags: 0.6 to
+  1.9 for the two VARs; 1.6e3 to 1.1e4 in the runaways above, 4.4 to 5.1 in milder ones
+  (bags of simulator seeds 777 and 4242). Above :data:`MAX_GROWTH` (2) every mode of the
+  forecast is slowed by one factor ``rho`` so that the growth becomes 2 (what a companion
+  matrix with eigenvalues ``rho lambda`` gives; increments of drifting variables, so a
+  position keeps its last value). Measured against no damping (windows of seeds 11-14 on
+  the committed bags, 15-16 on bags of simulator seeds 777 and 4242, 40 each): NOW 4
+  NRMSE of the windows above 2186 -> 2.72 and 709 -> 2.39, seed 777 853 -> 1.88; medians
+  within 0.001 except noisy 5415M seed 777 at NOW 1 (0.439 -> 0.431); interval coverage at
+  NOW 4 5415M 0.869 -> 0.873, noisy 0.869 -> 0.872, seed 777 0.862 -> 0.868, seed 4242
+  0.880 -> 0.882, KCS turning circle 0.897 -> 0.895 (7 of 80 windows changed, the worst
+  0.225 -> 0.252 at NOW 4, where the 8-wave model's fit grows 3.7x), ``kcs_basin``
+  unchanged. Tried, not used: the growth per variable (relative to its own first horizon,
+  or to all variables') damped 56 and 21 of the 80 KCS windows and cut KCS coverage at
+  NOW 4 to 0.843 and 0.892 (the forced variables of the turning circle persist while the
+  others decay); damping drifting variables toward their last value froze a KCS position
+  forecast (0.211 -> 0.243 at NOW 4); capping the growth per lead, ``min(1, 2 /
+  rate^j)``, left the runaways worse (2186 -> 3.36 against 2.58). Backtest forecasts are
+  not damped (their fits end before the episodes that break the final one; the log loss
+  discounts a runaway origin). The eigenvalues themselves (clipping only the unstable
+  ones, as ``ADMD(stabilize='clip')``) would need the eigen-decomposition of a
+  343-539-dimensional companion matrix per refit. Cost: one free recursion of ``2 steps``
+  samples per model (three in :meth:`fit`, 3.4 ms on KCS against a 53 ms fit).
 * **Optional shrinkage** (``shrink=True``): ``naive + alpha (f - naive)`` with ``alpha`` the
   least-squares factor over the backtests per lead (pooled within +-4/32 of a wave) and
   variable, clipped to [0, 1] (forecast combination, Bates & Granger 1969). Off by
@@ -225,6 +258,9 @@ LEAVE_ONE_OUT = True
 #: Backtest origins calibrate the intervals if their training is at least this fraction of
 #: the final fit's.
 CALIBRATION_FRACTION = 0.75
+#: Largest growth of a model's free response over the horizon that its forecast keeps
+#: undamped (the cap of ``ADMD(stabilize='clip')``'s default ``max_growth``).
+MAX_GROWTH = 2.0
 
 
 @dataclass(frozen=True)
@@ -309,6 +345,89 @@ def newey_west_variance(differences, bandwidth):
     return np.maximum(total, 0.0) / count
 
 
+def free_growth(x, coefficients, lags, steps, drifting):
+    """
+    Return the growth of a lagged model's free response over a horizon.
+
+    The model's recursion without intercept is run for ``2 steps`` samples from the last
+    ``max(lags) + 1`` samples of ``x`` minus their mean over ``x``. The response is taken as
+    it is for a stationary variable and as its increments for a drifting one (whose naive
+    forecast is the last value: an integrated velocity grows linearly, its increments do
+    not), each scaled by its deviation over ``x`` (of the increments for a drifting one). The
+    growth is the root mean square of the scaled response over the second ``steps`` samples
+    divided by that over the first: about 1 or less for a model whose slowest modes are
+    nearly periodic or decaying, ``|lambda|^steps`` where an unstable eigenvalue ``lambda``
+    of the companion matrix dominates.
+
+    Parameters
+    ----------
+    x : ndarray, shape (T, n)
+        The snapshots the model was fitted on, oldest first.
+    coefficients : ndarray, shape (1 + n len(lags), n)
+        As :func:`ship_dmd_forecast.baselines.solve_lagged`.
+    lags : ndarray of int
+        The model's lags.
+    steps : int
+        Forecast horizon [samples].
+    drifting : ndarray of bool, shape (n,)
+        Variables measured by their increments.
+
+    Returns
+    -------
+    float
+        The growth factor (1 where the response is zero).
+
+    """
+    top = int(lags[-1])
+    free = coefficients.copy()
+    free[0] = 0.0
+    tail = x[-top - 1:] - x.mean(axis=0)
+    response = recursive_forecast(tail[None], free[None], lags, 2 * steps)[0]
+    increments = np.diff(np.concatenate([tail[-1:], response]), axis=0)
+    response = np.where(drifting, increments, response)
+    spread = np.where(drifting, np.diff(x, axis=0).std(axis=0), x.std(axis=0))
+    response = response / np.where(spread > 0, spread, 1.0)
+    first = np.mean(response[:steps] ** 2)
+    return float(np.sqrt(np.mean(response[steps:] ** 2) / first)) if first > 0 else 1.0
+
+
+def damped(forecast, anchor, growth, drifting):
+    """
+    Scale the modes of a forecast whose free response grows above MAX_GROWTH.
+
+    Where ``growth`` (:func:`free_growth`) exceeds :data:`MAX_GROWTH`, the deviation from
+    ``anchor`` (of a stationary variable) or the increments (of a drifting one, starting
+    from ``anchor``, its last value) at lead ``j`` are multiplied by ``rho^j``,
+    ``rho = (MAX_GROWTH / growth)^(1 / steps)``: what scaling every eigenvalue of the
+    companion matrix by ``rho`` does to a free response, whose growth over the horizon then
+    becomes :data:`MAX_GROWTH`.
+
+    Parameters
+    ----------
+    forecast : ndarray, shape (steps, n)
+        The model's forecast.
+    anchor : ndarray, shape (n,)
+        The naive forecast: window mean or, for drifting variables, last value.
+    growth : float
+        The model's growth over the horizon ``steps``.
+    drifting : ndarray of bool, shape (n,)
+        Variables whose increments are scaled.
+
+    Returns
+    -------
+    ndarray, shape (steps, n)
+        The damped forecast (``forecast`` itself if the growth is within the cap).
+
+    """
+    if not growth > MAX_GROWTH:
+        return forecast
+    steps = forecast.shape[0]
+    factor = ((MAX_GROWTH / growth) ** (np.arange(1, steps + 1) / steps))[:, None]
+    increments = np.diff(np.concatenate([anchor[None], forecast]), axis=0)
+    return np.where(drifting, anchor + np.cumsum(factor * increments, axis=0),
+                    anchor + factor * (forecast - anchor))
+
+
 class AutoForecaster:
     """
     Forecaster that selects ADMD-family models per horizon wave by backtests.
@@ -368,6 +487,11 @@ class AutoForecaster:
         mean).
     origins : ndarray of int
         After :meth:`fit`: the backtest origins (samples known to the model), ascending.
+    growth : ndarray, shape (len(candidates),)
+        After :meth:`fit` or :meth:`refit`: growth of each candidate's free response over
+        the horizon (:func:`free_growth`) in its final fit (NaN for a candidate that
+        :meth:`refit` did not fit again); a forecast whose growth exceeds
+        :data:`MAX_GROWTH` is damped (:func:`damped`).
 
     """
 
@@ -415,6 +539,7 @@ class AutoForecaster:
         self.standard_error = None
         self.origins = None
         self.naive_last = None
+        self.growth = None
         self._state = None
 
     def __repr__(self):
@@ -559,6 +684,9 @@ class AutoForecaster:
         valid = (index < length)[..., None]                                   # (J-1, H, 1)
         truth = np.where(valid, x[np.minimum(index, length - 1)], 0.0)
         anchors = self._anchors(x, origins, truth, valid)                     # (J, n)
+        self.growth = np.full(len(self.candidates), np.nan)
+        self._damp(x, [coefficient[0] for coefficient in coefficients], forecasts[:, 0],
+                   anchors[0], range(len(self.candidates)))
         truth = valid * (truth - anchors[1:, None])
         if self.combine:
             forecasts = self._combined(forecasts, truth + valid * anchors[1:, None], valid)
@@ -660,14 +788,30 @@ class AutoForecaster:
                 top = int(self._lags[c][-1])
                 final[c] = recursive_forecast(x[None, -top - 1:], coefficients[c][None],
                                               self._lags[c], self.steps)[0]
+        anchor = np.where(self.naive_last, x[-1], x.mean(axis=0))
+        self.growth = np.full(count, np.nan)
+        self._damp(x, coefficients, final, anchor, sorted(chosen))
         if self.combine:
             final[count + 1] = np.sum(self.weights * final[:self.combine], axis=0)
-        anchor = np.where(self.naive_last, x[-1], x.mean(axis=0))
         final = final[self._lead_choice()]
         self.dt = float(dt)
         self._state = {'forecast': anchor + self.shrinkage * (final - anchor),
                        'coefficients': coefficients, 'x': x}
+        self.choice = tuple(self._describe(wave) for wave in range(self.now))
         return self
+
+    def _damp(self, x, coefficients, final, anchor, wanted):
+        """
+        Damp in place the final forecasts ``final[c]`` whose free response grows too much.
+
+        For every candidate ``c`` in ``wanted``: its growth (:func:`free_growth`) goes to
+        :attr:`growth`, and above :data:`MAX_GROWTH` its forecast's deviation from the naive
+        forecast ``anchor`` is scaled by :func:`damping` (see the module notes).
+        """
+        for c in wanted:
+            self.growth[c] = free_growth(x, coefficients[c], self._lags[c], self.steps,
+                                         self.naive_last)
+            final[c] = damped(final[c], anchor, self.growth[c], self.naive_last)
 
     def _lead_choice(self):
         """Index arrays (candidate, lead, variable), each (steps, n), of the choice."""
@@ -781,6 +925,12 @@ class AutoForecaster:
             if c != len(self.candidates) and not np.all(alpha == 1):
                 name += (f', shrunk toward the naive forecast by factors {alpha.min():.2f}..'
                          f'{alpha.max():.2f}')
+            combination = c == len(self.candidates) + 1
+            for m in range(self.combine) if combination else [c]:
+                if m < len(self.candidates) and self.growth[m] > MAX_GROWTH:
+                    which = f'member {m + 1}' if combination else 'model'
+                    name += (f' ({which} damped: its free response grows '
+                             f'{self.growth[m]:.3g}x over the horizon)')
             error = self.backtest_error[c, wave, variables].mean()
             parts.append(f'{name} for variables {", ".join(map(str, variables))} (backtest '
                          f'mean square error {error:.3f} relative to the naive forecast)')

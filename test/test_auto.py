@@ -4,7 +4,7 @@
 import numpy as np
 import pytest
 
-from ship_dmd_forecast.auto import AutoForecaster
+from ship_dmd_forecast.auto import AutoForecaster, damped, free_growth, MAX_GROWTH
 
 DT = 0.5
 SPW = 16
@@ -239,3 +239,76 @@ def test_short_history_is_never_worse_than_the_window_mean():
     # by about 10 % between replications; allow that, not a runaway model
     assert np.median(ratios) < 1.1, ratios
     assert max(ratios) < 1.5, ratios
+
+
+def test_free_growth_is_the_spectral_radius_to_the_horizon():
+    x = ar2(400, seed=31)
+    steps = 40
+    # a scalar AR(1) with coefficient a: the free response is a^j times its start
+    for a in (0.97, -1.01, 1.03):
+        coefficients = np.array([[0.0], [a]])
+        growth = free_growth(x[:, :1], coefficients, np.array([0]), steps, np.array([False]))
+        np.testing.assert_allclose(growth, abs(a) ** steps, rtol=1e-12)
+    # a rotation scaled by r in the standardised coordinates: every norm scales by r^j,
+    # and so do the increments of a variable counted as drifting
+    r, theta = 1.01, 0.3
+    rotation = r * np.array([[np.cos(theta), -np.sin(theta)], [np.sin(theta), np.cos(theta)]])
+    for drifting, spread in ((False, x.std(axis=0)), (True, np.diff(x, axis=0).std(axis=0))):
+        coefficients = np.zeros((3, 2))
+        coefficients[1:] = (np.diag(spread) @ rotation @ np.diag(1 / spread)).T
+        growth = free_growth(x, coefficients, np.array([0]), steps, np.full(2, drifting))
+        # the norm of the state scales by r^j exactly (increments: the same rotation)
+        np.testing.assert_allclose(growth, r ** steps, rtol=1e-9)
+    # x_{k+1} = 2 x_k - x_{k-1}, a double unit root: the level drifts at constant speed, so
+    # it grows, and its increments do not
+    coefficients = np.zeros((3, 1))
+    coefficients[1], coefficients[2] = 2.0, -1.0
+    line = np.arange(50.0)[:, None] ** 1.5
+    assert free_growth(line, coefficients, np.array([0, 1]), steps, np.array([False])) > 1.5
+    np.testing.assert_allclose(
+        free_growth(line, coefficients, np.array([0, 1]), steps, np.array([True])), 1.0,
+        rtol=1e-9)
+
+
+def test_damping_scales_the_modes_by_the_capped_growth():
+    steps, a = 40, 1.03
+    anchor = np.array([0.5, 2.0])
+    start = np.array([1.0, -1.0])
+    lead = np.arange(1, steps + 1)[:, None]
+    # stationary variable: deviation a^j from the anchor; drifting: increments a^j
+    forecast = np.column_stack([anchor[0] + start[0] * a ** lead[:, 0],
+                                anchor[1] + np.cumsum(start[1] * a ** lead[:, 0])])
+    out = damped(forecast, anchor, a ** steps, np.array([False, True]))
+    # the same recursion with the eigenvalue a scaled by rho, rho^steps = MAX_GROWTH / growth
+    slower = a * (MAX_GROWTH / a ** steps) ** (1 / steps)
+    np.testing.assert_allclose(out[:, 0], anchor[0] + start[0] * slower ** lead[:, 0])
+    np.testing.assert_allclose(out[:, 1], anchor[1] + np.cumsum(start[1] * slower ** lead[:, 0]))
+    # nothing changes where the growth stays within MAX_GROWTH
+    assert damped(forecast, anchor, MAX_GROWTH, np.array([False, True])) is forecast
+
+
+def test_runaway_fit_is_damped_and_stays_bounded():
+    # an oscillation growing by a per sample: every candidate fits it, and its free response
+    # grows a^steps (3.6) over the horizon; the forecast keeps the growth to MAX_GROWTH
+    a, omega, now = 1.02, 2 * np.pi / SPW, 4
+    samples = np.arange(1100)
+    rng = np.random.default_rng(32)
+    x = (a ** (samples - 1000.0) * np.cos(omega * samples)
+         + 1e-3 * rng.standard_normal(samples.size))[:, None]
+    model = AutoForecaster(samples_per_wave=SPW, now=now).fit(x, DT)
+    steps = now * SPW
+    assert model.selected[:, 0].max() != len(model.candidates)       # not the naive forecast
+    used = np.arange(len(model.candidates)) < 2
+    np.testing.assert_allclose(model.growth[used], a ** steps, rtol=0.05)
+    future = np.arange(1100, 1100 + steps)
+    truth = a ** (future - 1000.0) * np.cos(omega * future)
+    mean = x[:, 0].mean()
+    rho = (MAX_GROWTH / a ** steps) ** (1 / steps)
+    expected = mean + rho ** np.arange(1, steps + 1) * (truth - mean)
+    # within the fit's error of the growth rate (5 % over the horizon)
+    tolerance = 0.08 * np.abs(expected - mean) + 0.05
+    assert np.all(np.abs(model.forecast(steps)[:, 0] - expected) <= tolerance)
+    assert 'damped' in model.choice[-1]
+    # the refit damps the same way
+    model.refit(x, DT)
+    assert np.all(np.abs(model.forecast(steps)[:, 0] - expected) <= tolerance)
