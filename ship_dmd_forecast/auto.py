@@ -166,7 +166,26 @@ Decisions and their reasons:
   tuned factor. A finite-sample rank that counts the new forecast as one more *origin*
   (a block of ``N / m`` scores set to infinity, ``ceil((N + N / m) level)``; valid for
   exchangeable origins) over-covered: 0.93-0.97 (seeds 3 and 8, all bags, ``m`` = 12-15
-  origins per wave); not used. Overlapping
+  origins per wave); not used. **Origins are weighted by recency**: the weight halves every
+  :data:`RECENCY_HALF_LIFE` (8) waves before the newest origin scored at a lead, in the
+  scale, in each score's leave-one-out scale and in the quantile, which is the smallest
+  score whose cumulative weight reaches ``level (W + 1)`` (the new forecast counts as one
+  more score of the newest origin's weight; weighted conformal prediction for a drifting
+  distribution, Barber, Candes, Ramdas & Tibshirani 2023). Reason: in an irregular sea the
+  error scale drifts with the wave groups, so the most recent backtests say most about the
+  next forecast. With unit weights this is the rule above. Half of the 16-wave calibration
+  span keeps an effective sample of about 14 of 16 origins (Kish); with the block-out
+  scales below, 16 waves gave the same within 0.006. Measured with the growth damping
+  below (40 windows per seed; committed bags seeds 11-14, bags of simulator seeds 777 and
+  4242 seeds 15-16; coverage at NOW 1/2/4):
+  5415M 0.880/0.876/0.873 -> 0.893/0.884/0.879, noisy 0.880/0.877/0.872 ->
+  0.889/0.884/0.878, seed 777 0.856/0.865/0.868 -> 0.866/0.870/0.873, seed 4242
+  0.919/0.906/0.882 -> 0.926/0.912/0.884, short-crested 0.895/0.902/0.901 ->
+  0.898/0.904/0.904, ``kcs_irregular`` 0.897/0.896/0.883 -> 0.902/0.901/0.887, KCS turning
+  circle 0.907/0.903/0.895 -> 0.906/0.899/0.893, ``kcs_basin`` 0.925/0.929/0.928 ->
+  0.926/0.928/0.927 (seeds 777 and 4242: 0.930-0.933, against 0.931-0.936 unweighted).
+  Recency weights with the block-out scales below: the basin at NOW 4 0.945-0.949
+  (half-lives 8 and 16); not used. Overlapping
   backtests are not exchangeable in the strict sense; coverage is checked on held-out data
   in ``bench/bench_auto.py`` and on independent replications in ``test/test_auto.py``.
 * **Tried for NOW 4 coverage, not used: block-out scales** (h-block, Burman, Chow & Nolan
@@ -253,11 +272,11 @@ DEFAULT_MARGIN = 3.0
 DEFAULT_COMBINE = 2
 #: Leads pooled on either side, in 32nds of a wave, for the combination weights.
 COMBINE_POOL_LEADS = 8
-#: Normalise each calibration score by the scale of the other origins.
-LEAVE_ONE_OUT = True
 #: Backtest origins calibrate the intervals if their training is at least this fraction of
 #: the final fit's.
 CALIBRATION_FRACTION = 0.75
+#: Waves back from the newest calibration origin over which an origin's weight halves.
+RECENCY_HALF_LIFE = 8.0
 #: Largest growth of a model's free response over the horizon that its forecast keeps
 #: undamped (the cap of ``ADMD(stabilize='clip')``'s default ``max_growth``).
 MAX_GROWTH = 2.0
@@ -882,31 +901,37 @@ class AutoForecaster:
         return np.array(rows) < OVERFIT_RATIO
 
     def _calibrate(self, residuals, valid, origins, length):
-        """Store per-lead scales and sorted normalised conformal scores per horizon wave."""
+        """Store per-lead scales and sorted, weighted conformal scores per horizon wave."""
         spw, now = self.samples_per_wave, self.now
+        tiny = np.finfo(float).tiny
         # training pairs of the all-the-past models at each origin, relative to the final fit
         covariate = np.log((origins - 1.0 - self.history) / (length - 1.0 - self.history))
         # only origins whose training is close to the final fit's: errors shrink as the
         # training grows (see the module notes)
         valid = valid & (covariate >= math.log(CALIBRATION_FRACTION))[:, None, None]
+        # weights halve every RECENCY_HALF_LIFE waves before the newest origin scored at a
+        # lead (origins descend): the error scale drifts with the sea (see the module notes)
+        newest = origins[np.argmax(valid, axis=0)]                           # (H, 1)
+        age = (newest[None] - origins[:, None, None]) / spw
+        weight = np.where(valid, 0.5 ** (age / RECENCY_HALF_LIFE), 0.0)      # (J, H, 1)
         residuals = np.where(valid, residuals, 0.0)
-        counts = np.maximum(np.sum(valid, axis=0).astype(float), 1.0)         # (H, 1)
-        total = np.sum(residuals ** 2, axis=0)
-        scale = np.sqrt(total / counts)                                      # (H, n)
-        if LEAVE_ONE_OUT:
-            # each origin's score is normalised by the scale of the other origins, as a new
-            # residual is by a scale that does not contain it (see the module notes)
-            others = np.sqrt(np.maximum(total - residuals ** 2, 0.0)
-                             / np.maximum(counts - 1.0, 1.0))
-            scores = np.abs(residuals) / np.where(others > 0, others, 1.0)
-        else:
-            scores = np.abs(residuals) / np.where(scale > 0, scale, 1.0)
-        scores = np.where(valid, scores, np.inf)
-        waves = scores.reshape(scores.shape[0], now, spw, -1).transpose(1, 3, 0, 2)
-        waves = np.sort(waves.reshape(now, waves.shape[1], -1), axis=-1)     # (now, n, N)
+        mass = np.sum(weight, axis=0)                                        # (H, 1)
+        total = np.sum(weight * residuals ** 2, axis=0)                      # (H, n)
+        scale = np.sqrt(total / np.maximum(mass, tiny))
+        # each origin's score is normalised by the scale of the other origins, as a new
+        # residual is by a scale that does not contain it (see the module notes)
+        others = np.sqrt(np.maximum(total - weight * residuals ** 2, 0.0)
+                         / np.maximum(mass - weight, tiny))
+        scores = np.where(valid, np.abs(residuals) / np.where(others > 0, others, 1.0), np.inf)
+        shape = (scores.shape[0], now, spw, -1)
+        pooled = scores.reshape(shape).transpose(1, 3, 0, 2)
+        pooled = pooled.reshape(now, pooled.shape[1], -1)                    # (now, n, N)
+        weights = np.broadcast_to(weight, scores.shape).reshape(shape).transpose(1, 3, 0, 2)
+        order = np.argsort(pooled, axis=-1, kind='stable')
         self._scale = scale
-        self._scores = waves
-        self._score_counts = np.sum(valid.reshape(-1, now, spw), axis=(0, 2))
+        self._scores = np.take_along_axis(pooled, order, axis=-1)
+        self._cumulative = np.cumsum(np.take_along_axis(
+            weights.reshape(pooled.shape), order, axis=-1), axis=-1)
 
     def _describe(self, wave):
         chosen = self.selected[wave]
@@ -980,16 +1005,21 @@ class AutoForecaster:
         -------
         lo, hi : ndarray, shape (steps, n)
             Bounds in the units of the snapshots; ``lo <= forecast <= hi``. Infinite where
-            the backtests are too few for ``level`` (``ceil((N + 1) level) > N``).
+            the backtests are too few for ``level`` (``level (W + 1) > W`` for the total
+            weight ``W`` of a horizon wave's scores; unweighted, ``ceil((N + 1) level) > N``).
 
         """
         steps = self._check(steps)
         level = self.level if level is None else self._check_level(level)
         forecast = self._fitted()['forecast'][:steps]
-        rank = np.ceil((self._score_counts + 1) * level).astype(int)          # (now,)
-        factor = np.full(self._scores.shape[:2], np.inf)
-        usable = rank <= self._score_counts
-        factor[usable] = self._scores[usable, :, rank[usable] - 1]
+        # the smallest score whose cumulative weight reaches level (W + 1): the new forecast
+        # counts as one more score with the newest origin's weight, 1
+        needed = level * (self._cumulative[..., -1] + 1.0)                  # (now, n)
+        index = np.sum(self._cumulative < needed[..., None], axis=-1)
+        usable = index < self._scores.shape[-1]
+        factor = np.where(usable, np.take_along_axis(
+            self._scores, np.minimum(index, self._scores.shape[-1] - 1)[..., None],
+            axis=-1)[..., 0], np.inf)
         factor = np.repeat(factor, self.samples_per_wave, axis=0)[:steps]
         with np.errstate(invalid='ignore'):          # inf * 0 (a constant channel): inf
             half = np.where(np.isinf(factor), np.inf, factor * self._scale[:steps])

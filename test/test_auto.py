@@ -312,3 +312,60 @@ def test_runaway_fit_is_damped_and_stays_bounded():
     # the refit damps the same way
     model.refit(x, DT)
     assert np.all(np.abs(model.forecast(steps)[:, 0] - expected) <= tolerance)
+
+
+def weighted_conformal_half_width(residuals, valid, origins, spw, now, level, half_life):
+    """Direct loops: recency-weighted leave-one-out scores and their weighted quantile."""
+    horizon, n = residuals.shape[1:]
+    half = np.empty((horizon, n))
+    for wave in range(now):
+        leads = range(wave * spw, (wave + 1) * spw)
+        for v in range(n):
+            scores, weights, scales = [], [], {}
+            for h in leads:
+                rows = np.flatnonzero(valid[:, h, 0])
+                w = 0.5 ** ((origins[rows].max() - origins[rows]) / spw / half_life)
+                r = residuals[rows, h, v]
+                scales[h] = np.sqrt(np.sum(w * r ** 2) / np.sum(w))
+                for k in range(len(rows)):
+                    rest = np.arange(len(rows)) != k
+                    scores.append(abs(r[k]) / np.sqrt(np.sum(w[rest] * r[rest] ** 2)
+                                                      / np.sum(w[rest])))
+                    weights.append(w[k])
+            order = np.argsort(scores)
+            cumulative = np.cumsum(np.array(weights)[order])
+            index = np.searchsorted(cumulative, level * (cumulative[-1] + 1.0))
+            factor = np.array(scores)[order][index] if index < len(scores) else np.inf
+            for h in leads:
+                half[h, v] = factor * scales[h]
+    return half
+
+
+@pytest.mark.parametrize('half_life', [8.0, np.inf])
+def test_weighted_conformal_calibration_against_direct_loops(monkeypatch, half_life):
+    import ship_dmd_forecast.auto as auto
+    monkeypatch.setattr(auto, 'RECENCY_HALF_LIFE', half_life)
+    spw, now, n, level = 4, 2, 2, 0.8
+    model = AutoForecaster(samples_per_wave=spw, now=now)
+    length = 1000
+    origins = length - spw * np.arange(1, 13)                # backtest origins, descending
+    rng = np.random.default_rng(41)
+    residuals = rng.standard_normal((12, now * spw, n)) * np.linspace(1, 3, 12)[:, None, None]
+    valid = (origins[:, None] + np.arange(now * spw) < length)[..., None]   # as in fit
+    model._calibrate(residuals, valid, origins, length)
+    model._state = {'forecast': np.zeros((now * spw, n))}
+    lo, hi = model.interval(now * spw, level=level)
+    expected = weighted_conformal_half_width(residuals, valid, origins, spw, now, level,
+                                             half_life)
+    np.testing.assert_allclose(hi, expected, rtol=1e-12)
+    np.testing.assert_allclose(lo, -expected, rtol=1e-12)
+    if half_life == np.inf:
+        # unit weights: the ceil((N + 1) level)-th smallest leave-one-out score
+        wave = slice(0, spw)
+        rows = valid[:, 0, 0]
+        r = residuals[rows][:, wave, 0]
+        total = np.sum(r ** 2, axis=0)
+        scores = np.sort((np.abs(r) / np.sqrt((total - r ** 2) / (len(r) - 1))).ravel())
+        rank = int(np.ceil((scores.size + 1) * level))
+        np.testing.assert_allclose(hi[0, 0], scores[rank - 1] * np.sqrt(total[0] / len(r)),
+                                   rtol=1e-12)
