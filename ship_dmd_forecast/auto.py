@@ -112,32 +112,37 @@ Decisions and their reasons:
   record's largest rudder excursions (at or near the 35 deg limit, where the autopilot
   loop is no longer linear): eigenvalues up to ``|lambda|`` 1.067 per step, and forecasts
   off by 10^3 deviations at NOW 4 (committed bag, windows ending at samples 9660 and 9667;
-  NRMSE at NOW 4 2186 and 709, the study's VAR baseline likewise). So the final forecast of
-  every candidate is checked: the growth of its free response over the horizon, in units
-  of each variable's deviation and with drifting variables by their increments. Measured
-  on 40 windows each (seed 11) of the clean 5415M, KCS turning circle and basin bags: 0.6 to
-  1.9 for the two VARs; 1.6e3 to 1.1e4 in the runaways above, 4.4 to 5.1 in milder ones
-  (bags of simulator seeds 777 and 4242). Above :data:`MAX_GROWTH` (2) every mode of the
-  forecast is slowed by one factor ``rho`` so that the growth becomes 2 (what a companion
-  matrix with eigenvalues ``rho lambda`` gives; increments of drifting variables, so a
-  position keeps its last value). Measured against no damping (windows of seeds 11-14 on
-  the committed bags, 15-16 on bags of simulator seeds 777 and 4242, 40 each): NOW 4
-  NRMSE of the windows above 2186 -> 2.72 and 709 -> 2.39, seed 777 853 -> 1.88; medians
-  within 0.001 except noisy 5415M seed 777 at NOW 1 (0.439 -> 0.431); interval coverage at
-  NOW 4 5415M 0.869 -> 0.873, noisy 0.869 -> 0.872, seed 777 0.862 -> 0.868, seed 4242
-  0.880 -> 0.882, KCS turning circle 0.897 -> 0.895 (7 of 80 windows changed, the worst
-  0.225 -> 0.252 at NOW 4, where the 8-wave model's fit grows 3.7x), ``kcs_basin``
-  unchanged. Tried, not used: the growth per variable (relative to its own first horizon,
-  or to all variables') damped 56 and 21 of the 80 KCS windows and cut KCS coverage at
-  NOW 4 to 0.843 and 0.892 (the forced variables of the turning circle persist while the
-  others decay); damping drifting variables toward their last value froze a KCS position
-  forecast (0.211 -> 0.243 at NOW 4); capping the growth per lead, ``min(1, 2 /
-  rate^j)``, left the runaways worse (2186 -> 3.36 against 2.58). Backtest forecasts are
-  not damped (their fits end before the episodes that break the final one; the log loss
-  discounts a runaway origin). The eigenvalues themselves (clipping only the unstable
-  ones, as ``ADMD(stabilize='clip')``) would need the eigen-decomposition of a
-  343-539-dimensional companion matrix per refit. Cost: one free recursion of ``2 steps``
-  samples per model (three in :meth:`fit`, 3.4 ms on KCS against a 53 ms fit).
+  NRMSE at NOW 4 2186 and 709, the study's VAR baseline likewise). So every forecast of
+  every candidate, at the backtest origins as in the final fit, is checked: the growth of
+  its model's free response over the horizon, from the centred last samples, in units of
+  each variable's deviation up to the origin and with drifting variables by their
+  increments (the mean square over the last half of the horizon over that over the first
+  half). Measured on 40 final fits each (seed 11) of the clean 5415M, KCS turning circle and
+  basin bags (as the root-mean-square ratio over a second horizon, the same for a dominant
+  mode): 0.6 to 1.9 for the two VARs; 1.6e3 to 1.1e4 in the runaways above, 4.4 to 5.1 in
+  milder ones (bags of simulator seeds 777 and 4242). Above :data:`MAX_GROWTH` (2) every
+  mode of the forecast is slowed by one factor ``rho`` so that the growth becomes 2 (what a
+  companion matrix with eigenvalues ``rho lambda`` gives; increments of drifting variables,
+  so a position keeps its last value). The backtests are damped too, so the selection,
+  the combination weights and the intervals describe the forecaster that is used: with the
+  final forecasts damped alone, an origin of the backtests inside such an episode kept its
+  runaway residual, and the recency weights below put it into the band (half-width 8e3
+  deviations at NOW 3 in the window ending at 9788). Measured against neither damping nor
+  recency weights (windows of seeds 11-14 on the committed bags, 15-16 on bags of
+  simulator seeds 777 and 4242, 40 each): NOW 1/2/4 NRMSE of the windows above
+  10.3/40.8/2186 -> 3.36/2.53/2.73 and 2.91/8.96/709 -> 1.32/1.48/2.34, seed 777
+  6.14/19.7/853 -> 2.67/1.99/2.65; medians within 0.002 except noisy 5415M (0.792 -> 0.796
+  at NOW 4) and ``kcs_basin`` (0.319 -> 0.325 at NOW 4); coverage in the intervals notes.
+  Tried, not used (final forecasts only): the growth per variable (relative to its own
+  first horizon, or to all variables') damped 56 and 21 of the 80 KCS windows and cut KCS
+  coverage at NOW 4 to 0.843 and 0.892 (the forced variables of the turning circle persist
+  while the others decay); damping drifting variables toward their last value froze a KCS
+  position forecast (0.211 -> 0.243 at NOW 4); capping the growth per lead, ``min(1, 2 /
+  rate^j)``, left the runaways worse (2186 -> 3.36 against 2.58). The eigenvalues
+  themselves (clipping only the unstable ones, as ``ADMD(stabilize='clip')``) would need
+  the eigen-decomposition of a 343-539-dimensional companion matrix per fit. Cost: one
+  batched free recursion of ``steps`` samples per candidate over the origins, as long as
+  the backtest forecasts themselves (timings in ``bench/bench_auto.py``).
 * **Optional shrinkage** (``shrink=True``): ``naive + alpha (f - naive)`` with ``alpha`` the
   least-squares factor over the backtests per lead (pooled within +-4/32 of a wave) and
   variable, clipped to [0, 1] (forecast combination, Bates & Granger 1969). Off by
@@ -176,16 +181,21 @@ Decisions and their reasons:
   next forecast. With unit weights this is the rule above. Half of the 16-wave calibration
   span keeps an effective sample of about 14 of 16 origins (Kish); with the block-out
   scales below, 16 waves gave the same within 0.006. Measured with the growth damping
-  below (40 windows per seed; committed bags seeds 11-14, bags of simulator seeds 777 and
-  4242 seeds 15-16; coverage at NOW 1/2/4):
+  below applied to the final forecasts only (40 windows per seed; committed bags seeds
+  11-14, bags of simulator seeds 777 and 4242 seeds 15-16; coverage at NOW 1/2/4):
   5415M 0.880/0.876/0.873 -> 0.893/0.884/0.879, noisy 0.880/0.877/0.872 ->
   0.889/0.884/0.878, seed 777 0.856/0.865/0.868 -> 0.866/0.870/0.873, seed 4242
   0.919/0.906/0.882 -> 0.926/0.912/0.884, short-crested 0.895/0.902/0.901 ->
   0.898/0.904/0.904, ``kcs_irregular`` 0.897/0.896/0.883 -> 0.902/0.901/0.887, KCS turning
   circle 0.907/0.903/0.895 -> 0.906/0.899/0.893, ``kcs_basin`` 0.925/0.929/0.928 ->
   0.926/0.928/0.927 (seeds 777 and 4242: 0.930-0.933, against 0.931-0.936 unweighted).
-  Recency weights with the block-out scales below: the basin at NOW 4 0.945-0.949
-  (half-lives 8 and 16); not used. Overlapping
+  With the backtests damped too (the final design), against neither damping nor weights:
+  5415M 0.879/0.874/0.869 -> 0.893/0.884/0.878, noisy 0.880/0.876/0.869 ->
+  0.890/0.884/0.877, seed 777 0.856/0.862/0.862 -> 0.864/0.868/0.869, seed 4242
+  0.919/0.905/0.880 -> 0.925/0.912/0.883, KCS turning circle 0.908/0.903/0.897 ->
+  0.900/0.893/0.890, ``kcs_basin`` 0.925/0.929/0.928 -> 0.923/0.926/0.925. Recency
+  weights with the block-out scales below: the basin at NOW 4 0.945-0.949 (half-lives 8
+  and 16); not used. Overlapping
   backtests are not exchangeable in the strict sense; coverage is checked on held-out data
   in ``bench/bench_auto.py`` and on independent replications in ``test/test_auto.py``.
 * **Tried for NOW 4 coverage, not used: block-out scales** (h-block, Burman, Chow & Nolan
@@ -364,87 +374,89 @@ def newey_west_variance(differences, bandwidth):
     return np.maximum(total, 0.0) / count
 
 
-def free_growth(x, coefficients, lags, steps, drifting):
+def free_growth(tails, coefficients, lags, steps, spread, drifting):
     """
-    Return the growth of a lagged model's free response over a horizon.
+    Return the growth of lagged models' free responses over a horizon, batched.
 
-    The model's recursion without intercept is run for ``2 steps`` samples from the last
-    ``max(lags) + 1`` samples of ``x`` minus their mean over ``x``. The response is taken as
-    it is for a stationary variable and as its increments for a drifting one (whose naive
-    forecast is the last value: an integrated velocity grows linearly, its increments do
-    not), each scaled by its deviation over ``x`` (of the increments for a drifting one). The
-    growth is the root mean square of the scaled response over the second ``steps`` samples
-    divided by that over the first: about 1 or less for a model whose slowest modes are
-    nearly periodic or decaying, ``|lambda|^steps`` where an unstable eigenvalue ``lambda``
-    of the companion matrix dominates.
+    Each model's recursion without intercept is run for ``steps`` samples from its centred
+    tail. The response is taken as it is for a stationary variable and as its increments for
+    a drifting one (whose naive forecast is the last value: an integrated velocity grows
+    linearly, its increments do not), each divided by its ``spread``. The growth is the
+    mean square of the response over the last half of the horizon divided by that over the
+    first half, the square of the root-mean-square ratio over half the horizon: about 1 or
+    less for a model whose slowest modes are nearly periodic or decaying,
+    ``|lambda|^steps`` where an unstable eigenvalue ``lambda`` of the companion matrix
+    dominates.
 
     Parameters
     ----------
-    x : ndarray, shape (T, n)
-        The snapshots the model was fitted on, oldest first.
-    coefficients : ndarray, shape (1 + n len(lags), n)
+    tails : ndarray, shape (B, max(lags) + 1, n)
+        The last samples before each forecast minus the mean of the model's data.
+    coefficients : ndarray, shape (B, 1 + n len(lags), n)
         As :func:`ship_dmd_forecast.baselines.solve_lagged`.
     lags : ndarray of int
-        The model's lags.
+        The models' lags.
     steps : int
-        Forecast horizon [samples].
+        Forecast horizon [samples], at least 2.
+    spread : ndarray, shape (B, n)
+        Positive deviation per variable (of its increments for a drifting one).
     drifting : ndarray of bool, shape (n,)
         Variables measured by their increments.
 
     Returns
     -------
-    float
-        The growth factor (1 where the response is zero).
+    ndarray, shape (B,)
+        The growth factors (1 where a response is zero).
 
     """
-    top = int(lags[-1])
     free = coefficients.copy()
-    free[0] = 0.0
-    tail = x[-top - 1:] - x.mean(axis=0)
-    response = recursive_forecast(tail[None], free[None], lags, 2 * steps)[0]
-    increments = np.diff(np.concatenate([tail[-1:], response]), axis=0)
-    response = np.where(drifting, increments, response)
-    spread = np.where(drifting, np.diff(x, axis=0).std(axis=0), x.std(axis=0))
-    response = response / np.where(spread > 0, spread, 1.0)
-    first = np.mean(response[:steps] ** 2)
-    return float(np.sqrt(np.mean(response[steps:] ** 2) / first)) if first > 0 else 1.0
+    free[:, 0] = 0.0
+    response = recursive_forecast(tails, free, lags, steps)
+    increments = np.diff(np.concatenate([tails[:, -1:], response], axis=1), axis=1)
+    response = np.where(drifting, increments, response) / spread[:, None, :]
+    half = steps // 2
+    first = np.mean(response[:, :half] ** 2, axis=(1, 2))
+    last = np.mean(response[:, steps - half:] ** 2, axis=(1, 2))
+    return np.where(first > 0, last / np.where(first > 0, first, 1.0), 1.0)
 
 
-def damped(forecast, anchor, growth, drifting):
+def damped(forecasts, anchors, growth, drifting):
     """
-    Scale the modes of a forecast whose free response grows above MAX_GROWTH.
+    Scale the modes of forecasts whose free response grows above MAX_GROWTH, batched.
 
     Where ``growth`` (:func:`free_growth`) exceeds :data:`MAX_GROWTH`, the deviation from
-    ``anchor`` (of a stationary variable) or the increments (of a drifting one, starting
-    from ``anchor``, its last value) at lead ``j`` are multiplied by ``rho^j``,
+    the anchor (of a stationary variable) or the increments (of a drifting one, starting
+    from its anchor, the last value) at lead ``j`` are multiplied by ``rho^j``,
     ``rho = (MAX_GROWTH / growth)^(1 / steps)``: what scaling every eigenvalue of the
     companion matrix by ``rho`` does to a free response, whose growth over the horizon then
     becomes :data:`MAX_GROWTH`.
 
     Parameters
     ----------
-    forecast : ndarray, shape (steps, n)
-        The model's forecast.
-    anchor : ndarray, shape (n,)
-        The naive forecast: window mean or, for drifting variables, last value.
-    growth : float
-        The model's growth over the horizon ``steps``.
+    forecasts : ndarray, shape (B, steps, n)
+        The models' forecasts.
+    anchors : ndarray, shape (B, n)
+        The naive forecasts: window mean or, for drifting variables, last value.
+    growth : ndarray, shape (B,)
+        The models' growth over the horizon ``steps``.
     drifting : ndarray of bool, shape (n,)
         Variables whose increments are scaled.
 
     Returns
     -------
-    ndarray, shape (steps, n)
-        The damped forecast (``forecast`` itself if the growth is within the cap).
+    ndarray, shape (B, steps, n)
+        The damped forecasts (``forecasts`` itself if no growth exceeds the cap).
 
     """
-    if not growth > MAX_GROWTH:
-        return forecast
-    steps = forecast.shape[0]
-    factor = ((MAX_GROWTH / growth) ** (np.arange(1, steps + 1) / steps))[:, None]
-    increments = np.diff(np.concatenate([anchor[None], forecast]), axis=0)
-    return np.where(drifting, anchor + np.cumsum(factor * increments, axis=0),
-                    anchor + factor * (forecast - anchor))
+    if not np.any(growth > MAX_GROWTH):
+        return forecasts
+    steps = forecasts.shape[1]
+    ratio = np.minimum(1.0, MAX_GROWTH / growth)[:, None, None]
+    factor = ratio ** (np.arange(1, steps + 1)[None, :, None] / steps)     # (B, steps, 1)
+    anchors = anchors[:, None, :]
+    increments = np.diff(np.concatenate([anchors, forecasts], axis=1), axis=1)
+    return np.where(drifting, anchors + np.cumsum(factor * increments, axis=1),
+                    anchors + factor * (forecasts - anchors))
 
 
 class AutoForecaster:
@@ -703,9 +715,9 @@ class AutoForecaster:
         valid = (index < length)[..., None]                                   # (J-1, H, 1)
         truth = np.where(valid, x[np.minimum(index, length - 1)], 0.0)
         anchors = self._anchors(x, origins, truth, valid)                     # (J, n)
-        self.growth = np.full(len(self.candidates), np.nan)
-        self._damp(x, [coefficient[0] for coefficient in coefficients], forecasts[:, 0],
-                   anchors[0], range(len(self.candidates)))
+        growth = self._damp(x, origins, coefficients, forecasts, anchors,
+                            range(len(self.candidates)))
+        self.growth = growth[:, 0]
         truth = valid * (truth - anchors[1:, None])
         if self.combine:
             forecasts = self._combined(forecasts, truth + valid * anchors[1:, None], valid)
@@ -809,7 +821,10 @@ class AutoForecaster:
                                               self._lags[c], self.steps)[0]
         anchor = np.where(self.naive_last, x[-1], x.mean(axis=0))
         self.growth = np.full(count, np.nan)
-        self._damp(x, coefficients, final, anchor, sorted(chosen))
+        wanted = sorted(chosen)
+        self.growth[wanted] = self._damp(
+            x, np.array([x.shape[0]]), [coefficients[c][None] for c in range(count)],
+            final[:count, None], anchor[None], wanted)[wanted, 0]
         if self.combine:
             final[count + 1] = np.sum(self.weights * final[:self.combine], axis=0)
         final = final[self._lead_choice()]
@@ -819,18 +834,35 @@ class AutoForecaster:
         self.choice = tuple(self._describe(wave) for wave in range(self.now))
         return self
 
-    def _damp(self, x, coefficients, final, anchor, wanted):
+    def _damp(self, x, origins, coefficients, forecasts, anchors, wanted):
         """
-        Damp in place the final forecasts ``final[c]`` whose free response grows too much.
+        Damp in place the forecasts of the candidates ``wanted`` whose fits grow too much.
 
-        For every candidate ``c`` in ``wanted``: its growth (:func:`free_growth`) goes to
-        :attr:`growth`, and above :data:`MAX_GROWTH` its forecast's deviation from the naive
-        forecast ``anchor`` is scaled by :func:`damping` (see the module notes).
+        ``forecasts[c, j]`` is candidate ``c``'s forecast from origin ``origins[j]`` (the
+        model knows ``x[:o]``) with coefficients ``coefficients[c][j]``, and ``anchors[j]``
+        the naive forecast there. Returns the growth (:func:`free_growth`), (C, J), NaN for
+        the candidates not wanted; above :data:`MAX_GROWTH` a forecast is scaled by
+        :func:`damped` (see the module notes). Means and deviations are those of ``x[:o]``.
         """
+        drifting = self.naive_last
+        # running sums of x - x[0] (of the increments for drifting variables): the mean
+        # and deviation of every prefix without cancellation against a large offset
+        values = np.where(drifting, np.diff(x, axis=0, prepend=x[:1]), x - x[0])
+        counts = np.where(drifting, origins[:, None] - 1.0, origins[:, None] * 1.0)
+        first = np.cumsum(values, axis=0)[origins - 1]
+        second = np.cumsum(values ** 2, axis=0)[origins - 1]
+        counts = np.maximum(counts, 1.0)
+        spread = np.sqrt(np.maximum(second / counts - (first / counts) ** 2, 0.0))
+        spread = np.where(spread > 0, spread, 1.0)
+        means = np.cumsum(x, axis=0)[origins - 1] / origins[:, None]           # (J, n)
+        growth = np.full((len(self.candidates), len(origins)), np.nan)
         for c in wanted:
-            self.growth[c] = free_growth(x, coefficients[c], self._lags[c], self.steps,
-                                         self.naive_last)
-            final[c] = damped(final[c], anchor, self.growth[c], self.naive_last)
+            top = int(self._lags[c][-1])
+            tails = np.stack([x[o - top - 1:o] for o in origins]) - means[:, None]
+            growth[c] = free_growth(tails, coefficients[c], self._lags[c], self.steps,
+                                    spread, drifting)
+            forecasts[c] = damped(forecasts[c], anchors, growth[c], drifting)
+        return growth
 
     def _lead_choice(self):
         """Index arrays (candidate, lead, variable), each (steps, n), of the choice."""

@@ -242,49 +242,51 @@ def test_short_history_is_never_worse_than_the_window_mean():
 
 
 def test_free_growth_is_the_spectral_radius_to_the_horizon():
-    x = ar2(400, seed=31)
     steps = 40
+    one = np.ones((1, 1))
     # a scalar AR(1) with coefficient a: the free response is a^j times its start
     for a in (0.97, -1.01, 1.03):
-        coefficients = np.array([[0.0], [a]])
-        growth = free_growth(x[:, :1], coefficients, np.array([0]), steps, np.array([False]))
-        np.testing.assert_allclose(growth, abs(a) ** steps, rtol=1e-12)
-    # a rotation scaled by r in the standardised coordinates: every norm scales by r^j,
-    # and so do the increments of a variable counted as drifting
+        coefficients = np.array([[[0.0], [a]]])
+        growth = free_growth(0.7 * np.ones((1, 1, 1)), coefficients, np.array([0]), steps, one,
+                             np.array([False]))
+        np.testing.assert_allclose(growth, [abs(a) ** steps], rtol=1e-12)
+    # a rotation scaled by r in the coordinates scaled by the spreads: every norm scales by
+    # r^j, and so do the increments of a variable counted as drifting
     r, theta = 1.01, 0.3
     rotation = r * np.array([[np.cos(theta), -np.sin(theta)], [np.sin(theta), np.cos(theta)]])
-    for drifting, spread in ((False, x.std(axis=0)), (True, np.diff(x, axis=0).std(axis=0))):
-        coefficients = np.zeros((3, 2))
-        coefficients[1:] = (np.diag(spread) @ rotation @ np.diag(1 / spread)).T
-        growth = free_growth(x, coefficients, np.array([0]), steps, np.full(2, drifting))
-        # the norm of the state scales by r^j exactly (increments: the same rotation)
-        np.testing.assert_allclose(growth, r ** steps, rtol=1e-9)
+    spread = np.array([[2.0, 0.5]])
+    coefficients = np.zeros((1, 3, 2))
+    coefficients[0, 1:] = (np.diag(spread[0]) @ rotation @ np.diag(1 / spread[0])).T
+    for drifting in (False, True):
+        growth = free_growth(np.array([[[1.0, -0.3]]]), coefficients, np.array([0]), steps,
+                             spread, np.full(2, drifting))
+        np.testing.assert_allclose(growth, [r ** steps], rtol=1e-9)
     # x_{k+1} = 2 x_k - x_{k-1}, a double unit root: the level drifts at constant speed, so
     # it grows, and its increments do not
-    coefficients = np.zeros((3, 1))
-    coefficients[1], coefficients[2] = 2.0, -1.0
-    line = np.arange(50.0)[:, None] ** 1.5
-    assert free_growth(line, coefficients, np.array([0, 1]), steps, np.array([False])) > 1.5
+    coefficients = np.zeros((1, 3, 1))
+    coefficients[0, 1], coefficients[0, 2] = 2.0, -1.0
+    tail = np.array([[[1.0], [2.0]]])
+    assert free_growth(tail, coefficients, np.array([0, 1]), steps, one, np.array([False])) > 2
     np.testing.assert_allclose(
-        free_growth(line, coefficients, np.array([0, 1]), steps, np.array([True])), 1.0,
-        rtol=1e-9)
+        free_growth(tail, coefficients, np.array([0, 1]), steps, one, np.array([True])), 1.0,
+        rtol=1e-12)
 
 
 def test_damping_scales_the_modes_by_the_capped_growth():
     steps, a = 40, 1.03
-    anchor = np.array([0.5, 2.0])
+    anchor = np.array([[0.5, 2.0]])
     start = np.array([1.0, -1.0])
-    lead = np.arange(1, steps + 1)[:, None]
+    lead = np.arange(1, steps + 1)
     # stationary variable: deviation a^j from the anchor; drifting: increments a^j
-    forecast = np.column_stack([anchor[0] + start[0] * a ** lead[:, 0],
-                                anchor[1] + np.cumsum(start[1] * a ** lead[:, 0])])
-    out = damped(forecast, anchor, a ** steps, np.array([False, True]))
+    forecast = np.column_stack([anchor[0, 0] + start[0] * a ** lead,
+                                anchor[0, 1] + np.cumsum(start[1] * a ** lead)])[None]
+    out = damped(forecast, anchor, np.array([a ** steps]), np.array([False, True]))[0]
     # the same recursion with the eigenvalue a scaled by rho, rho^steps = MAX_GROWTH / growth
     slower = a * (MAX_GROWTH / a ** steps) ** (1 / steps)
-    np.testing.assert_allclose(out[:, 0], anchor[0] + start[0] * slower ** lead[:, 0])
-    np.testing.assert_allclose(out[:, 1], anchor[1] + np.cumsum(start[1] * slower ** lead[:, 0]))
+    np.testing.assert_allclose(out[:, 0], anchor[0, 0] + start[0] * slower ** lead)
+    np.testing.assert_allclose(out[:, 1], anchor[0, 1] + np.cumsum(start[1] * slower ** lead))
     # nothing changes where the growth stays within MAX_GROWTH
-    assert damped(forecast, anchor, MAX_GROWTH, np.array([False, True])) is forecast
+    assert damped(forecast, anchor, np.array([MAX_GROWTH]), np.array([False, True])) is forecast
 
 
 def test_runaway_fit_is_damped_and_stays_bounded():
