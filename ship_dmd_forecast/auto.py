@@ -123,16 +123,20 @@ Decisions and their reasons:
   milder ones (bags of simulator seeds 777 and 4242). Above :data:`MAX_GROWTH` (2) every
   mode of the forecast is slowed by one factor ``rho`` so that the growth becomes 2 (what a
   companion matrix with eigenvalues ``rho lambda`` gives; increments of drifting variables,
-  so a position keeps its last value). The backtests are damped too, so the selection,
-  the combination weights and the intervals describe the forecaster that is used: with the
-  final forecasts damped alone, an origin of the backtests inside such an episode kept its
+  so a position keeps its last value). The intervals are calibrated on the damped
+  backtest forecasts of the chosen forecaster, the forecaster that is used: with the final
+  forecasts damped alone, an origin of the backtests inside such an episode kept its
   runaway residual, and the recency weights below put it into the band (half-width 8e3
-  deviations at NOW 3 in the window ending at 9788). Measured against neither damping nor
+  deviations at NOW 3 in the window ending at 9788; 2.84 calibrated on damped backtests).
+  The selection and the combination weights judge the models as fitted, undamped, so a
+  model that ran away at an origin pays for it: choosing on the damped backtests raised
+  the median NRMSE at NOW 4 where it changed anything (noisy 5415M 0.792 -> 0.796,
+  ``kcs_basin`` 0.319 -> 0.325, development windows below). Measured against neither damping nor
   recency weights (windows of seeds 11-14 on the committed bags, 15-16 on bags of
   simulator seeds 777 and 4242, 40 each): NOW 1/2/4 NRMSE of the windows above
   10.3/40.8/2186 -> 3.36/2.53/2.73 and 2.91/8.96/709 -> 1.32/1.48/2.34, seed 777
-  6.14/19.7/853 -> 2.67/1.99/2.65; medians within 0.002 except noisy 5415M (0.792 -> 0.796
-  at NOW 4) and ``kcs_basin`` (0.319 -> 0.325 at NOW 4); coverage in the intervals notes.
+  6.14/19.7/853 -> 2.67/1.99/2.65; every median within 0.001; coverage in the intervals
+  notes.
   Tried, not used (final forecasts only): the growth per variable (relative to its own
   first horizon, or to all variables') damped 56 and 21 of the 80 KCS windows and cut KCS
   coverage at NOW 4 to 0.843 and 0.892 (the forced variables of the turning circle persist
@@ -189,11 +193,11 @@ Decisions and their reasons:
   0.898/0.904/0.904, ``kcs_irregular`` 0.897/0.896/0.883 -> 0.902/0.901/0.887, KCS turning
   circle 0.907/0.903/0.895 -> 0.906/0.899/0.893, ``kcs_basin`` 0.925/0.929/0.928 ->
   0.926/0.928/0.927 (seeds 777 and 4242: 0.930-0.933, against 0.931-0.936 unweighted).
-  With the backtests damped too (the final design), against neither damping nor weights:
-  5415M 0.879/0.874/0.869 -> 0.893/0.884/0.878, noisy 0.880/0.876/0.869 ->
-  0.890/0.884/0.877, seed 777 0.856/0.862/0.862 -> 0.864/0.868/0.869, seed 4242
+  The final design (calibrated on damped backtests) against neither damping nor weights:
+  5415M 0.879/0.874/0.869 -> 0.894/0.884/0.878, noisy 0.880/0.876/0.869 ->
+  0.890/0.884/0.878, seed 777 0.856/0.862/0.862 -> 0.864/0.868/0.869, seed 4242
   0.919/0.905/0.880 -> 0.925/0.912/0.883, KCS turning circle 0.908/0.903/0.897 ->
-  0.900/0.893/0.890, ``kcs_basin`` 0.925/0.929/0.928 -> 0.923/0.926/0.925. Recency
+  0.899/0.892/0.887, ``kcs_basin`` 0.925/0.929/0.928 -> 0.926/0.928/0.927. Recency
   weights with the block-out scales below: the basin at NOW 4 0.945-0.949 (half-lives 8
   and 16); not used. Overlapping
   backtests are not exchangeable in the strict sense; coverage is checked on held-out data
@@ -715,12 +719,16 @@ class AutoForecaster:
         valid = (index < length)[..., None]                                   # (J-1, H, 1)
         truth = np.where(valid, x[np.minimum(index, length - 1)], 0.0)
         anchors = self._anchors(x, origins, truth, valid)                     # (J, n)
-        growth = self._damp(x, origins, coefficients, forecasts, anchors,
-                            range(len(self.candidates)))
-        self.growth = growth[:, 0]
+        # the selection and the combination weights judge the models as fitted; the
+        # intervals and the forecast are those of the damped forecasts (module notes)
+        damped_forecasts = forecasts.copy()
+        self.growth = self._damp(x, origins, coefficients, damped_forecasts, anchors,
+                                 range(len(self.candidates)))[:, 0]
         truth = valid * (truth - anchors[1:, None])
         if self.combine:
             forecasts = self._combined(forecasts, truth + valid * anchors[1:, None], valid)
+            damped_forecasts = np.concatenate(
+                [damped_forecasts, self._combination(damped_forecasts)[None]])
         anomaly = forecasts[:, 1:] - anchors[None, 1:, None]
         radius = POOL_LEADS * spw // 32
         alpha = _pooled(np.sum(valid * truth * anomaly, axis=1), radius) / np.maximum(
@@ -731,11 +739,13 @@ class AutoForecaster:
                                   truth[None])                                # (M, J-1, H, n)
         self._select(errors, origins[1:], length)
         choice, lead, variable = self._lead_choice()                         # (H, n) each
+        anomaly = damped_forecasts[:, 1:] - anchors[None, 1:, None]
+        errors = self._with_naive(valid * (truth - alpha[:, None] * anomaly), truth[None])
         alpha = self._with_naive(alpha, np.zeros((1, steps, n)))
         self.shrinkage = alpha[choice, lead, variable]
         residuals = np.moveaxis(errors, 1, 0)[:, choice, lead, variable]      # (J-1, H, n)
         self._calibrate(residuals, valid, origins[1:], length)
-        final = self._with_naive(forecasts[:, 0], np.zeros((1, steps, n)))
+        final = self._with_naive(damped_forecasts[:, 0], np.zeros((1, steps, n)))
         final = final[choice, lead, variable]
         self.dt = float(dt)
         self.origins = origins[::-1].copy()
@@ -764,8 +774,11 @@ class AutoForecaster:
         square = _pooled(np.sum(error ** 2, axis=1), radius)                  # (k, H, n)
         weights = 1.0 / np.maximum(square, np.finfo(float).tiny)
         self.weights = weights / weights.sum(axis=0)                          # (k, H, n)
-        combined = np.einsum('khn,kjhn->jhn', self.weights, members)
-        return np.concatenate([forecasts, combined[None]])
+        return np.concatenate([forecasts, self._combination(forecasts)[None]])
+
+    def _combination(self, forecasts):
+        """Combine the first ``combine`` rows of ``forecasts`` (C, J, H, n) by the weights."""
+        return np.einsum('khn,kjhn->jhn', self.weights, forecasts[:self.combine])
 
     def refit(self, snapshots, dt):
         """
@@ -826,7 +839,7 @@ class AutoForecaster:
             x, np.array([x.shape[0]]), [coefficients[c][None] for c in range(count)],
             final[:count, None], anchor[None], wanted)[wanted, 0]
         if self.combine:
-            final[count + 1] = np.sum(self.weights * final[:self.combine], axis=0)
+            final[count + 1] = self._combination(final[:, None])[0]
         final = final[self._lead_choice()]
         self.dt = float(dt)
         self._state = {'forecast': anchor + self.shrinkage * (final - anchor),
