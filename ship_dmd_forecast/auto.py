@@ -145,8 +145,9 @@ Decisions and their reasons:
   rate^j)``, left the runaways worse (2186 -> 3.36 against 2.58). The eigenvalues
   themselves (clipping only the unstable ones, as ``ADMD(stabilize='clip')``) would need
   the eigen-decomposition of a 343-539-dimensional companion matrix per fit. Cost: one
-  batched free recursion of ``steps`` samples per candidate over the origins, as long as
-  the backtest forecasts themselves (timings in ``bench/bench_auto.py``).
+  batched free recursion of ``steps`` samples per model in use, from the final origin and
+  the calibration origins (about half of the backtest origins; timings in
+  ``bench/bench_auto.py``).
 * **Optional shrinkage** (``shrink=True``): ``naive + alpha (f - naive)`` with ``alpha`` the
   least-squares factor over the backtests per lead (pooled within +-4/32 of a wave) and
   variable, clipped to [0, 1] (forecast combination, Bates & Granger 1969). Off by
@@ -524,8 +525,8 @@ class AutoForecaster:
         After :meth:`fit`: the backtest origins (samples known to the model), ascending.
     growth : ndarray, shape (len(candidates),)
         After :meth:`fit` or :meth:`refit`: growth of each candidate's free response over
-        the horizon (:func:`free_growth`) in its final fit (NaN for a candidate that
-        :meth:`refit` did not fit again); a forecast whose growth exceeds
+        the horizon (:func:`free_growth`) in its final fit (NaN for a candidate that the
+        chosen forecaster does not use); a forecast whose growth exceeds
         :data:`MAX_GROWTH` is damped (:func:`damped`).
 
     """
@@ -719,16 +720,9 @@ class AutoForecaster:
         valid = (index < length)[..., None]                                   # (J-1, H, 1)
         truth = np.where(valid, x[np.minimum(index, length - 1)], 0.0)
         anchors = self._anchors(x, origins, truth, valid)                     # (J, n)
-        # the selection and the combination weights judge the models as fitted; the
-        # intervals and the forecast are those of the damped forecasts (module notes)
-        damped_forecasts = forecasts.copy()
-        self.growth = self._damp(x, origins, coefficients, damped_forecasts, anchors,
-                                 range(len(self.candidates)))[:, 0]
         truth = valid * (truth - anchors[1:, None])
         if self.combine:
             forecasts = self._combined(forecasts, truth + valid * anchors[1:, None], valid)
-            damped_forecasts = np.concatenate(
-                [damped_forecasts, self._combination(damped_forecasts)[None]])
         anomaly = forecasts[:, 1:] - anchors[None, 1:, None]
         radius = POOL_LEADS * spw // 32
         alpha = _pooled(np.sum(valid * truth * anomaly, axis=1), radius) / np.maximum(
@@ -739,12 +733,26 @@ class AutoForecaster:
                                   truth[None])                                # (M, J-1, H, n)
         self._select(errors, origins[1:], length)
         choice, lead, variable = self._lead_choice()                         # (H, n) each
-        anomaly = damped_forecasts[:, 1:] - anchors[None, 1:, None]
-        errors = self._with_naive(valid * (truth - alpha[:, None] * anomaly), truth[None])
+        # the selection and the combination weights judge the models as fitted; the
+        # intervals and the forecast are those of the damped forecasts of the models in use,
+        # from the final origin and the calibration origins (module notes)
+        rows = np.concatenate([[0], 1 + np.flatnonzero(
+            self._calibration_origins(origins[1:], length))])
+        count = len(self.candidates)
+        damped_forecasts = forecasts[:count, rows].copy()
+        self.growth = self._damp(x, origins[rows], [c[rows] for c in coefficients],
+                                 damped_forecasts, anchors[rows], self._used())[:, 0]
+        if self.combine:
+            damped_forecasts = np.concatenate(
+                [damped_forecasts, self._combination(damped_forecasts)[None]])
+        backtests = rows[1:] - 1
+        anomaly = damped_forecasts[:, 1:] - anchors[None, rows[1:], None]
+        errors = self._with_naive(valid[backtests] * (truth[backtests] - alpha[:, None] * anomaly),
+                                  truth[None, backtests])
         alpha = self._with_naive(alpha, np.zeros((1, steps, n)))
         self.shrinkage = alpha[choice, lead, variable]
-        residuals = np.moveaxis(errors, 1, 0)[:, choice, lead, variable]      # (J-1, H, n)
-        self._calibrate(residuals, valid, origins[1:], length)
+        residuals = np.moveaxis(errors, 1, 0)[:, choice, lead, variable]      # (J', H, n)
+        self._calibrate(residuals, valid[backtests], origins[rows[1:]], length)
         final = self._with_naive(damped_forecasts[:, 0], np.zeros((1, steps, n)))
         final = final[choice, lead, variable]
         self.dt = float(dt)
@@ -819,9 +827,7 @@ class AutoForecaster:
         count = len(self.candidates)
         final = np.zeros((count + 1 + bool(self.combine), self.steps, n))
         coefficients = list(state['coefficients'])
-        chosen = set(self.selected[self.selected < count].tolist())
-        if np.any(self.selected == count + 1):
-            chosen.update(range(self.combine))
+        chosen = self._used()
         for host in sorted({self._hosts[c] for c in chosen}):
             rows = self._rows(x, host)
             if self._windows[host] is not None:
@@ -833,11 +839,9 @@ class AutoForecaster:
                 final[c] = recursive_forecast(x[None, -top - 1:], coefficients[c][None],
                                               self._lags[c], self.steps)[0]
         anchor = np.where(self.naive_last, x[-1], x.mean(axis=0))
-        self.growth = np.full(count, np.nan)
-        wanted = sorted(chosen)
-        self.growth[wanted] = self._damp(
+        self.growth = self._damp(
             x, np.array([x.shape[0]]), [coefficients[c][None] for c in range(count)],
-            final[:count, None], anchor[None], wanted)[wanted, 0]
+            final[:count, None], anchor[None], chosen)[:, 0]
         if self.combine:
             final[count + 1] = self._combination(final[:, None])[0]
         final = final[self._lead_choice()]
@@ -846,6 +850,20 @@ class AutoForecaster:
                        'coefficients': coefficients, 'x': x}
         self.choice = tuple(self._describe(wave) for wave in range(self.now))
         return self
+
+    def _used(self):
+        """Return the candidates the chosen forecaster uses, ascending."""
+        count = len(self.candidates)
+        used = set(self.selected[self.selected < count].tolist())
+        if np.any(self.selected == count + 1):
+            used.update(range(self.combine))
+        return sorted(used)
+
+    def _calibration_origins(self, origins, length):
+        """Backtest origins whose training is close to the final fit's (see the notes)."""
+        # training pairs of the all-the-past models at each origin, relative to the final fit
+        return ((origins - 1.0 - self.history) / (length - 1.0 - self.history)
+                >= CALIBRATION_FRACTION)
 
     def _damp(self, x, origins, coefficients, forecasts, anchors, wanted):
         """
@@ -949,11 +967,9 @@ class AutoForecaster:
         """Store per-lead scales and sorted, weighted conformal scores per horizon wave."""
         spw, now = self.samples_per_wave, self.now
         tiny = np.finfo(float).tiny
-        # training pairs of the all-the-past models at each origin, relative to the final fit
-        covariate = np.log((origins - 1.0 - self.history) / (length - 1.0 - self.history))
         # only origins whose training is close to the final fit's: errors shrink as the
         # training grows (see the module notes)
-        valid = valid & (covariate >= math.log(CALIBRATION_FRACTION))[:, None, None]
+        valid = valid & self._calibration_origins(origins, length)[:, None, None]
         # weights halve every RECENCY_HALF_LIFE waves before the newest origin scored at a
         # lead (origins descend): the error scale drifts with the sea (see the module notes)
         newest = origins[np.argmax(valid, axis=0)]                           # (H, 1)
