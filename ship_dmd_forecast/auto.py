@@ -681,10 +681,14 @@ class AutoForecaster:
         """Forecast every candidate from every origin, (C, J, steps, n)."""
         out = np.empty((len(self.candidates), len(origins), self.steps, x.shape[1]))
         for c, lags in enumerate(self._lags):
-            top = int(lags[-1])
-            tails = np.stack([x[o - top - 1:o] for o in origins])
-            out[c] = recursive_forecast(tails, coefficients[c], lags, self.steps)
+            out[c] = recursive_forecast(self._tails(x, origins, c), coefficients[c], lags,
+                                        self.steps)
         return out
+
+    def _tails(self, x, origins, c):
+        """Return the samples that candidate ``c``'s lags reach before every origin."""
+        top = int(self._lags[c][-1])
+        return np.stack([x[o - top - 1:o] for o in origins])
 
     def fit(self, snapshots, dt):
         """
@@ -879,19 +883,18 @@ class AutoForecaster:
         # running sums of x - x[0] (of the increments for drifting variables): the mean
         # and deviation of every prefix without cancellation against a large offset
         values = np.where(drifting, np.diff(x, axis=0, prepend=x[:1]), x - x[0])
-        counts = np.where(drifting, origins[:, None] - 1.0, origins[:, None] * 1.0)
+        counts = np.maximum(np.where(drifting, origins[:, None] - 1.0, 1.0 * origins[:, None]),
+                            1.0)
         first = np.cumsum(values, axis=0)[origins - 1]
         second = np.cumsum(values ** 2, axis=0)[origins - 1]
-        counts = np.maximum(counts, 1.0)
         spread = np.sqrt(np.maximum(second / counts - (first / counts) ** 2, 0.0))
         spread = np.where(spread > 0, spread, 1.0)
         means = np.cumsum(x, axis=0)[origins - 1] / origins[:, None]           # (J, n)
         growth = np.full((len(self.candidates), len(origins)), np.nan)
         for c in wanted:
-            top = int(self._lags[c][-1])
-            tails = np.stack([x[o - top - 1:o] for o in origins]) - means[:, None]
-            growth[c] = free_growth(tails, coefficients[c], self._lags[c], self.steps,
-                                    spread, drifting)
+            growth[c] = free_growth(self._tails(x, origins, c) - means[:, None],
+                                    coefficients[c], self._lags[c], self.steps, spread,
+                                    drifting)
             forecasts[c] = damped(forecasts[c], anchors, growth[c], drifting)
         return growth
 
