@@ -342,6 +342,11 @@ DEFAULT_CANDIDATES = (
 )
 
 
+def _prefix_means(x, origins):
+    """Mean of ``x[:o]`` for every origin ``o``, (J, n)."""
+    return np.cumsum(x, axis=0)[origins - 1] / origins[:, None]
+
+
 def _pooled(values, radius):
     """Sum ``values`` (..., H, n) over leads within ``radius`` of each lead."""
     cumulative = np.cumsum(values, axis=-2)
@@ -743,9 +748,10 @@ class AutoForecaster:
         rows = np.concatenate([[0], 1 + np.flatnonzero(
             self._calibration_origins(origins[1:], length))])
         count = len(self.candidates)
-        damped_forecasts = forecasts[:count, rows].copy()
-        self.growth = self._damp(x, origins[rows], [c[rows] for c in coefficients],
-                                 damped_forecasts, anchors[rows], self._used())[:, 0]
+        growth, damped_forecasts = self._damp(
+            x, origins[rows], [c[rows] for c in coefficients], forecasts[:count, rows],
+            anchors[rows], self._used())
+        self.growth = growth[:, 0]
         if self.combine:
             damped_forecasts = np.concatenate(
                 [damped_forecasts, self._combination(damped_forecasts)[None]])
@@ -756,7 +762,7 @@ class AutoForecaster:
         alpha = self._with_naive(alpha, np.zeros((1, steps, n)))
         self.shrinkage = alpha[choice, lead, variable]
         residuals = np.moveaxis(errors, 1, 0)[:, choice, lead, variable]      # (J', H, n)
-        self._calibrate(residuals, valid[backtests], origins[rows[1:]], length)
+        self._calibrate(residuals, valid[backtests], origins[rows[1:]])
         final = self._with_naive(damped_forecasts[:, 0], np.zeros((1, steps, n)))
         final = final[choice, lead, variable]
         self.dt = float(dt)
@@ -843,9 +849,11 @@ class AutoForecaster:
                 final[c] = recursive_forecast(x[None, -top - 1:], coefficients[c][None],
                                               self._lags[c], self.steps)[0]
         anchor = np.where(self.naive_last, x[-1], x.mean(axis=0))
-        self.growth = self._damp(
+        growth, damped_final = self._damp(
             x, np.array([x.shape[0]]), [coefficients[c][None] for c in range(count)],
-            final[:count, None], anchor[None], chosen)[:, 0]
+            final[:count, None], anchor[None], chosen)
+        self.growth = growth[:, 0]
+        final[:count] = damped_final[:, 0]
         if self.combine:
             final[count + 1] = self._combination(final[:, None])[0]
         final = final[self._lead_choice()]
@@ -871,13 +879,14 @@ class AutoForecaster:
 
     def _damp(self, x, origins, coefficients, forecasts, anchors, wanted):
         """
-        Damp in place the forecasts of the candidates ``wanted`` whose fits grow too much.
+        Damp the forecasts of the candidates ``wanted`` whose fits grow too much.
 
         ``forecasts[c, j]`` is candidate ``c``'s forecast from origin ``origins[j]`` (the
         model knows ``x[:o]``) with coefficients ``coefficients[c][j]``, and ``anchors[j]``
         the naive forecast there. Returns the growth (:func:`free_growth`), (C, J), NaN for
-        the candidates not wanted; above :data:`MAX_GROWTH` a forecast is scaled by
-        :func:`damped` (see the module notes). Means and deviations are those of ``x[:o]``.
+        the candidates not wanted, and the forecasts with every one whose growth exceeds
+        :data:`MAX_GROWTH` scaled by :func:`damped` (see the module notes). Means and
+        deviations are those of ``x[:o]``.
         """
         drifting = self.naive_last
         # running sums of x - x[0] (of the increments for drifting variables): the mean
@@ -889,14 +898,15 @@ class AutoForecaster:
         second = np.cumsum(values ** 2, axis=0)[origins - 1]
         spread = np.sqrt(np.maximum(second / counts - (first / counts) ** 2, 0.0))
         spread = np.where(spread > 0, spread, 1.0)
-        means = np.cumsum(x, axis=0)[origins - 1] / origins[:, None]           # (J, n)
+        means = _prefix_means(x, origins)
         growth = np.full((len(self.candidates), len(origins)), np.nan)
+        out = forecasts.copy()
         for c in wanted:
             growth[c] = free_growth(self._tails(x, origins, c) - means[:, None],
                                     coefficients[c], self._lags[c], self.steps, spread,
                                     drifting)
-            forecasts[c] = damped(forecasts[c], anchors, growth[c], drifting)
-        return growth
+            out[c] = damped(forecasts[c], anchors, growth[c], drifting)
+        return growth, out
 
     def _lead_choice(self):
         """Index arrays (candidate, lead, variable), each (steps, n), of the choice."""
@@ -913,7 +923,7 @@ class AutoForecaster:
 
     def _anchors(self, x, origins, truth, valid):
         """Choose per variable the naive forecast (window mean or last value) by backtest."""
-        means = np.cumsum(x, axis=0)[origins - 1] / origins[:, None]          # (J, n)
+        means = _prefix_means(x, origins)                                      # (J, n)
         last = x[origins - 1]
         error_mean = np.sum(valid * (truth - means[1:, None]) ** 2, axis=(0, 1))
         error_last = np.sum(valid * (truth - last[1:, None]) ** 2, axis=(0, 1))
@@ -966,13 +976,15 @@ class AutoForecaster:
             rows.append(min(ratio[:self.combine]))
         return np.array(rows) < OVERFIT_RATIO
 
-    def _calibrate(self, residuals, valid, origins, length):
-        """Store per-lead scales and sorted, weighted conformal scores per horizon wave."""
+    def _calibrate(self, residuals, valid, origins):
+        """
+        Store per-lead scales and sorted, weighted conformal scores per horizon wave.
+
+        ``residuals`` (J, H, n) and ``valid`` (J, H, 1) of the calibration ``origins``
+        (descending; :meth:`_calibration_origins`).
+        """
         spw, now = self.samples_per_wave, self.now
         tiny = np.finfo(float).tiny
-        # only origins whose training is close to the final fit's: errors shrink as the
-        # training grows (see the module notes)
-        valid = valid & self._calibration_origins(origins, length)[:, None, None]
         # weights halve every RECENCY_HALF_LIFE waves before the newest origin scored at a
         # lead (origins descend): the error scale drifts with the sea (see the module notes)
         newest = origins[np.argmax(valid, axis=0)]                           # (H, 1)

@@ -354,7 +354,7 @@ def test_weighted_conformal_calibration_against_direct_loops(monkeypatch, half_l
     rng = np.random.default_rng(41)
     residuals = rng.standard_normal((12, now * spw, n)) * np.linspace(1, 3, 12)[:, None, None]
     valid = (origins[:, None] + np.arange(now * spw) < length)[..., None]   # as in fit
-    model._calibrate(residuals, valid, origins, length)
+    model._calibrate(residuals, valid, origins)
     model._state = {'forecast': np.zeros((now * spw, n))}
     lo, hi = model.interval(now * spw, level=level)
     expected = weighted_conformal_half_width(residuals, valid, origins, spw, now, level,
