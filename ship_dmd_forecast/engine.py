@@ -4,81 +4,59 @@
 The ROS-free online forecaster behind the ``forecaster`` node.
 
 :class:`ForecastEngine` turns input messages' field vectors into grid samples
-(:mod:`ship_dmd_forecast.grid`), refits ADMD every ``refit_every`` waves, tracks the live
-skill (:mod:`ship_dmd_forecast.skill`) and owns its health: :meth:`ForecastEngine.status`
-returns a :class:`HealthReport` (level, reasons, counters, latencies, live skill, buffer
-fill). The node only converts messages, publishes results and turns the report into a
-``DiagnosticArray``. The configuration is the contract of :mod:`ship_dmd_forecast.config`.
+(:mod:`ship_dmd_forecast.grid`), refits the model every ``refit_every`` waves, tracks the
+live skill (:mod:`ship_dmd_forecast.skill`) and owns its health: :meth:`ForecastEngine.status`
+returns a :class:`~ship_dmd_forecast.health.HealthReport` (level, reasons, counters,
+latencies, live skill, buffer fill; :mod:`ship_dmd_forecast.health`). The node only converts
+messages, publishes results and turns the report into a ``DiagnosticArray``. The
+configuration is the contract of :mod:`ship_dmd_forecast.config`.
 
-``method: auto`` schedule. A full backtest (:meth:`AutoForecaster.fit`: selection and
-interval calibration, with the modal table of the chosen model when ``modes_cpu_share``
-allows) is a *selection job* on a copy of the window; it starts after a refit has been
-published, and the next refit adopts it once it is done: it refits the newly chosen models
-on the newest window (:meth:`AutoForecaster.refit`). Every refit is therefore a refit, and
-the refit-to-publish latency is that of a refit. Reason: the full backtest of KCS costs
-about ten refits and its modal table about a hundred, and both ran on the executor before,
-which made the p99 latency the full backtest's (about 200 ms against a 12 ms median).
-The first forecast of a grid segment waits for the first job, one wave. With the
-default ``background=False`` the jobs run at once in the caller, after the refit's
-callbacks, so offline use and the tests see the same schedule and the same numbers,
-deterministically.
+Usage::
 
-``background=True`` (the node) runs them in one worker *process*, or with
-``selection_worker: thread`` in a worker thread of this process. Reason for the process:
-numpy and LAPACK release the GIL, but the backtest's Python between their calls holds it,
-and a refit that waits for the GIL at each return from LAPACK is delayed by it. KCS refit
-+ forecast, 64 waves, one BLAS thread, 60 refits per case, median / 99th percentile /
-maximum: 10.9 / 15.6 / 16.8 ms alone, 11.6 / 29.8 / 30.5 ms beside a thread running
-selection jobs in a loop, 12.1 / 17.0 / 17.4 ms beside a process doing the same
-(``bench/bench_contention.py --switch-intervals 0.005``). The worker is started with
-``spawn`` (forking a process that runs DDS threads is unsafe) when the first ``auto``
-model is built, so its imports (about a second of CPU) do not delay the first selection.
-It runs at :data:`WORKER_NICENESS` above the node's niceness (the refit, on the executor,
-comes first when both want a core; the job has a few waves to finish), limits its BLAS
-threads to ``blas_threads``, ignores SIGINT (the node's shutdown stops it) and exits
-within :data:`PARENT_CHECK_S` of its parent's death, also after a SIGKILL. A job sends the
-window to the worker and the fitted model back: under 1 MB and 1 ms of pickling for KCS.
-If the worker dies, its job counts as a fit failure and a new worker takes the next one
-(``selection_workers_started`` in the diagnostics). In the node at nominal rates the jobs
-are rare (a backtest every ``reselect_every`` waves, a modal table within
-``modes_cpu_share``) and the two workers measured alike: KCS ``auto``, ``make bench-node``
-with ``--bags KCS --methods auto``, thread and process in turn, 4 pairs (the process
-niced in the last 2): CPU 10.1-11.1 %
-against 10.3-12.2 % of a core, p99 refit-to-publish 2.1-3.0 against 2.0-3.0 times the
-median fit. The process stays the default for its isolation; ``thread`` saves its memory
-(about 90 MB resident).
+    engine = ForecastEngine({'variables': ['roll', 'pitch'], 'encounter_period': 8.0})
+    reason = engine.push('odometry', stamp_ns, fields, on_forecast=publish)  # per message
+    report = engine.status()                                                 # per second
 
-The cyclic garbage collector is off from the start of a refit to the return of its
-``on_forecast`` callback: a full collection walks every tracked object of a ROS process
-(about 65 000, 30-70 ms measured) and, started by an allocation inside a refit, would add
-that to its latency; the deferred collection runs at the next allocation after it.
+Key decisions (the story and the measurements: docs/decisions/engine.md):
+
+- ``method: auto``: every refit is a refit (:meth:`AutoForecaster.refit`); the full
+  backtest (selection, interval calibration, the modal table when ``modes_cpu_share``
+  allows) is a *selection job* on a copy of the window, started after a refit was
+  published and adopted by the next refit, so the refit-to-publish latency is a refit's
+  (a full backtest of KCS costs about ten refits, its modal table about a hundred).
+- The first forecast of a grid segment waits for its first selection job, one wave.
+- ``background=False`` (the default) runs the jobs at once in the caller, after the
+  refit's callbacks, so offline use and the tests see the node's schedule and the same
+  numbers, deterministically; ``background=True`` (the node) runs them in the
+  :class:`~ship_dmd_forecast.selection_worker.SelectionWorker` that ``selection_worker``
+  names, a niced process by default (docs/decisions/selection-worker.md).
+- A job lost with its worker counts as a fit failure and a new worker takes the next one
+  (``selection_workers_started`` in the diagnostics).
+- The cyclic garbage collector is off from the start of a refit to the return of its
+  ``on_forecast`` callback: a full collection of a ROS process (30-70 ms) would otherwise
+  land inside a refit's latency.
 """
-from concurrent.futures import (BrokenExecutor, Future, ProcessPoolExecutor, ThreadPoolExecutor,
-                                wait)
-from dataclasses import dataclass
+from concurrent.futures import BrokenExecutor, wait
 import gc
 import math
-import multiprocessing
-import os
-import signal
-import threading
 import time
 
 import numpy as np
 from ship_dmd_forecast.admd import ADMD
 from ship_dmd_forecast.augmentation import history_length
 from ship_dmd_forecast.auto import AutoForecaster
-from ship_dmd_forecast.blas import limit_blas_threads
 from ship_dmd_forecast.config import complete, max_gap_s, restarts, validate
 from ship_dmd_forecast.encounter import EncounterPeriodEstimator
 from ship_dmd_forecast.grid import GridResampler
+from ship_dmd_forecast.health import (counter_values, ERROR, fault_problems, fmt, HealthReport,
+                                      InputLog, LatencyLog, OK, WARN)
 from ship_dmd_forecast.messages import NS
+from ship_dmd_forecast.selection_worker import (finite_modes, PARENT_CHECK_S,
+                                                SelectionWorker)
 from ship_dmd_forecast.skill import ForecastSkill
 
-#: Health levels of :class:`HealthReport` (the values of diagnostic_msgs/DiagnosticStatus).
-OK, WARN, ERROR = 0, 1, 2
-#: Refits kept for the latency percentiles.
-LATENCY_WINDOW = 1024
+__all__ = ['ERROR', 'ForecastEngine', 'ForecastResult', 'HealthReport', 'OK', 'PARENT_CHECK_S',
+           'WARN']
 
 
 class ForecastResult:
@@ -116,155 +94,6 @@ class ForecastResult:
         self.upper = upper
 
 
-@dataclass
-class HealthReport:
-    """
-    The engine's health at one moment (ROS-free; the node publishes it as diagnostics).
-
-    Attributes
-    ----------
-    level : int
-        :data:`OK`, :data:`WARN` or :data:`ERROR`.
-    reasons : list of str
-        Why the level is what it is (``['forecasting']`` when all is well).
-    values : list of (str, str)
-        Key-value pairs in publishing order: input rates [Hz], forecasts published, fit and
-        refit-to-publish latency [ms] (median, p99), buffer fill and rows, T_e in use and
-        estimated [s], grid step [s], failure, rejection and reset counters, live skill
-        ``skill_nrmse_now_k``.
-    buffer_fill : float
-        Fraction of the DMD window held, 0..1.
-    skill : ndarray
-        Live NRMSE per horizon wave (NaN before the first forecast is scored).
-
-    """
-
-    level: int
-    reasons: list
-    values: list
-    buffer_fill: float
-    skill: np.ndarray
-
-    @property
-    def message(self):
-        """Return the reasons joined in one line."""
-        return '; '.join(self.reasons)
-
-
-class _InlineJobs:
-    """Run a job at once in the caller (the executor interface, for offline use)."""
-
-    @staticmethod
-    def submit(function, *args):
-        future = Future()
-        try:
-            future.set_result(function(*args))
-        except Exception as error:  # delivered to the caller as a thread's would be
-            future.set_exception(error)
-        return future
-
-    @staticmethod
-    def shutdown(wait=True, cancel_futures=False):
-        """Nothing to stop."""
-
-
-#: How often a selection worker process checks that its parent is alive [s].
-PARENT_CHECK_S = 1.0
-#: Niceness the selection worker process adds to its own (module notes).
-WORKER_NICENESS = 10
-
-
-def _exit_with_parent(parent_pid):
-    while os.getppid() == parent_pid:
-        time.sleep(PARENT_CHECK_S)
-    os._exit(0)
-
-
-def _start_worker(parent_pid, blas_threads):
-    """Set up a selection worker process (module notes)."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    os.nice(WORKER_NICENESS)
-    limit_blas_threads(blas_threads)
-    threading.Thread(target=_exit_with_parent, args=(parent_pid,), daemon=True).start()
-
-
-def _worker_ready():
-    """Do nothing: the first job of a new worker process, which starts it."""
-
-
-def _selection_jobs(worker, blas_threads):
-    """Return the executor of selection jobs: inline (None), thread or process worker."""
-    if worker == 'process':
-        jobs = ProcessPoolExecutor(max_workers=1,
-                                   mp_context=multiprocessing.get_context('spawn'),
-                                   initializer=_start_worker,
-                                   initargs=(os.getpid(), blas_threads))
-        jobs.submit(_worker_ready)
-        return jobs
-    if worker == 'thread':
-        return ThreadPoolExecutor(max_workers=1, thread_name_prefix='selection')
-    return _InlineJobs()
-
-
-@dataclass(frozen=True)
-class _Job:
-    future: Future
-    segment: int
-    generation: int         # the model build it belongs to
-    start: float            # monotonic time it started [s]
-
-
-def _finite_modes(model):
-    """Return ``(table, error)``: the finite rows ``(k, 3)`` of the modal table, or None, why."""
-    try:
-        table = np.asarray(model.modes().as_array(), dtype=float)
-    except (ValueError, np.linalg.LinAlgError) as error:
-        return None, f'modal table failed: {error}'
-    return table[np.all(np.isfinite(table), axis=1)], None
-
-
-def _selection_job(model, window, dt, with_modes):
-    """
-    Run a full backtest (and the modal table).
-
-    Returns ``(model, table, CPU [s], error)``: ``table`` is None when not asked for or when
-    it failed, and ``error`` then says why (the new selection is still adopted).
-    """
-    model.fit(window, dt)
-    if not with_modes:
-        return model, None, 0.0, None
-    start = time.thread_time()
-    table, error = _finite_modes(model)
-    return model, table, time.thread_time() - start, error
-
-
-def _fmt(value, digits=4):
-    if value is None or not math.isfinite(value):
-        return 'n/a'
-    return f'{value:.{digits}g}'
-
-
-class _Inputs:
-    """Arrival counts and times of each input kind (monotonic clock)."""
-
-    def __init__(self):
-        """Start with no arrivals."""
-        self.arrivals = {}
-        self.counted = {}
-        self.last = {}
-
-    def arrive(self, kind, now):
-        self.arrivals[kind] = self.arrivals.get(kind, 0) + 1
-        self.last[kind] = now
-
-    def rate(self, kind, elapsed):
-        """Return the arrival rate [Hz] since the previous call for ``kind``."""
-        count = self.arrivals.get(kind, 0)
-        rate = (count - self.counted.get(kind, 0)) / elapsed
-        self.counted[kind] = count
-        return rate
-
-
 class ForecastEngine:
     """
     ROS-free online forecaster: grid resampler, refit schedule, ADMD, live skill, health.
@@ -291,7 +120,6 @@ class ForecastEngine:
         self.config = complete(config)
         self._worker = self.config['selection_worker'] if background else None
         self._jobs = None                 # started by the first ``auto`` model
-        self.workers_started = 0
         self.fit_failures = 0
         self.modes_failures = 0
         self._selection_error = None
@@ -299,10 +127,9 @@ class ForecastEngine:
         self.internal_errors = 0
         self.last_error = None
         self.published = 0
-        self._inputs = _Inputs()
-        self._latency = np.full((LATENCY_WINDOW, 2), np.nan)   # refit-to-publish, fit [s]
-        self._latency_count = 0
         self._start = time.monotonic()
+        self._inputs = InputLog(self._start)
+        self._latency = LatencyLog()
         self._last_status = self._start
         self._generation = 0              # grid and model builds: a job of an older one is void
         self._build_grid()
@@ -400,7 +227,7 @@ class ForecastEngine:
     def _build_model(self):
         c = self.config
         if c['method'] == 'auto' and self._jobs is None:
-            self._start_jobs()
+            self._jobs = SelectionWorker(self._worker, c['blas_threads'])
         self.model = self._make_model()
         self._generation += 1
         self._selected_on = None          # grid segment of the model's full (backtested) fit
@@ -575,7 +402,7 @@ class ForecastEngine:
     def close(self):
         """Stop the selection worker (a running job finishes; pending work is dropped)."""
         if self._jobs is not None:
-            self._jobs.shutdown(wait=False, cancel_futures=True)
+            self._jobs.close()
 
     @property
     def resets(self):
@@ -598,7 +425,7 @@ class ForecastEngine:
         """
         if self.config['method'] == 'auto':
             return self._modes_table
-        table, error = _finite_modes(self.model)
+        table, error = finite_modes(self.model)
         if error is not None:
             self.modes_failures += 1
             self.last_error = error
@@ -646,29 +473,26 @@ class ForecastEngine:
             return
         segment, window = self._due
         self._due = None
-        start = time.monotonic()
         last = self._modes_fitted_at
-        with_modes = (last is None
-                      or self._modes_cost <= self.config['modes_cpu_share'] * (start - last))
+        with_modes = (last is None or self._modes_cost
+                      <= self.config['modes_cpu_share'] * (time.monotonic() - last))
         try:
-            future = self._jobs.submit(_selection_job, self._make_model(), window,
-                                       self.grid.dt, with_modes)
+            self._job = self._jobs.submit(self._make_model(), window, self.grid.dt, with_modes,
+                                          segment, self._generation)
         except BrokenExecutor as failure:     # died between jobs: the next refit retries
             self._restart_worker(failure)
-            return
-        self._job = _Job(future, segment, self._generation, start)
 
     def _restart_worker(self, failure):
         """Count a selection job lost with its worker and start a new worker."""
         self.fit_failures += 1
         self.last_error = self._selection_error = (f'selection worker died ({failure}); '
                                                    'started a new one')
-        self._jobs.shutdown(wait=False, cancel_futures=True)
-        self._start_jobs()
+        self._jobs.restart()
 
-    def _start_jobs(self):
-        self._jobs = _selection_jobs(self._worker, self.config['blas_threads'])
-        self.workers_started += self._worker == 'process'
+    @property
+    def workers_started(self):
+        """Return the selection worker processes started so far (0 without one)."""
+        return 0 if self._jobs is None else self._jobs.processes_started
 
     def _refit(self):
         stamps, window = self.grid.ring.window()
@@ -726,8 +550,7 @@ class ForecastEngine:
     # -- health ----------------------------------------------------------------------------
     def record_latency(self, refit_to_publish_s, fit_s):
         """Record one refit's refit-to-publish and fit times [s] (measured by the caller)."""
-        self._latency[self._latency_count % LATENCY_WINDOW] = (refit_to_publish_s, fit_s)
-        self._latency_count += 1
+        self._latency.record(refit_to_publish_s, fit_s)
 
     def internal_error(self):
         """Count an unexpected error of the caller's message handling."""
@@ -735,12 +558,7 @@ class ForecastEngine:
 
     def latency_summary(self):
         """Return (median, p99) of refit-to-publish and of fit latency [s] (NaN if none)."""
-        count = min(self._latency_count, LATENCY_WINDOW)
-        if count == 0:
-            return (math.nan,) * 4
-        total, fit = self._latency[:count, 0], self._latency[:count, 1]
-        return (float(np.median(total)), float(np.percentile(total, 99)),
-                float(np.median(fit)), float(np.percentile(fit, 99)))
+        return self._latency.summary()
 
     def status(self, topics=None, now=None):
         """
@@ -763,85 +581,30 @@ class ForecastEngine:
         topics = topics or {kind: kind for kind in self.kinds}
         elapsed = max(now - self._last_status, 1e-9)
         self._last_status = now
-        problems = self._input_problems(topics, now) + self._fault_problems()
-        level = max((at_least for at_least, _ in problems), default=OK)
-        reasons = [reason for _, reason in problems] or ['forecasting']
-        values = [pair for kind, topic in topics.items() for pair in (
-            (f'input_rate_hz {topic}', f'{self._inputs.rate(kind, elapsed):.2f}'),
-            (f'messages_received {topic}', str(self._inputs.arrivals.get(kind, 0))))]
-        return HealthReport(level=level, reasons=reasons, values=values + self._counters(),
-                            buffer_fill=self.grid.ring.count / self.grid.ring.capacity,
-                            skill=self.skill.skill)
-
-    def _input_problems(self, topics, now):
-        """Return (level, reason) of every silent input."""
-        problems = []
-        timeout = self.config['stale_timeout_s']
-        for kind, topic in topics.items():
-            last = self._inputs.last.get(kind)
-            if last is None:
-                if now - self._start > timeout:
-                    problems.append((WARN, f'no message yet on {topic}'))
-            elif now - last > timeout:
-                problems.append((WARN, f'stale input: {topic} silent for {now - last:.1f} s'))
-        return problems
-
-    def _fault_problems(self):
-        """Return (level, reason) of new rejections and resets, warm-up and errors."""
-        grid, problems = self.grid, []
-        for label, counts, before in (('rejected samples', grid.rejected, self._reported[0]),
-                                      ('grid reset', grid.resets, self._reported[1])):
-            new = {k: v - before.get(k, 0) for k, v in counts.items() if v > before.get(k, 0)}
-            if new:
-                listed = ', '.join(f'{k} {v}' for k, v in new.items())
-                problems.append((WARN, f'{label}: {listed}'))
-        self._reported = (dict(grid.rejected), dict(grid.resets))
-        if grid.dt is None:
-            problems.append((WARN, 'warming up: estimating the encounter period'))
-        elif grid.ring.count < self._minimum_rows:
-            problems.append((WARN, 'warming up: buffer '
-                             f'{100 * grid.ring.count / self._minimum_rows:.0f} % full'))
-        if self.last_error:
-            problems.append((ERROR, self.last_error))
-        if self.internal_errors:
-            problems.append((ERROR, f'{self.internal_errors} internal errors'))
-        return problems
+        problems = (self._inputs.problems(topics, now, self.config['stale_timeout_s'])
+                    + fault_problems(self.grid, self._reported, self._minimum_rows,
+                                     self.last_error, self.internal_errors))
+        self._reported = (dict(self.grid.rejected), dict(self.grid.resets))
+        values = self._inputs.values(topics, elapsed) + self._counters()
+        return HealthReport.of(problems, values,
+                               buffer_fill=self.grid.ring.count / self.grid.ring.capacity,
+                               skill=self.skill.skill)
 
     def _counters(self):
         """Return the key-value pairs of the counters, latencies and live skill."""
-        grid, skill = self.grid, self.skill
-        median, p99, fit_median, fit_p99 = self.latency_summary()
-        te_estimate = grid.estimator.period if grid.estimator is not None else None
-        values = [
-            ('forecasts_published', str(self.published)),
-            ('fit_latency_ms_median', _fmt(fit_median * 1e3)),
-            ('fit_latency_ms_p99', _fmt(fit_p99 * 1e3)),
-            ('refit_to_publish_ms_median', _fmt(median * 1e3)),
-            ('refit_to_publish_ms_p99', _fmt(p99 * 1e3)),
-            ('buffer_fill', f'{grid.ring.count / grid.ring.capacity:.3f}'),
-            ('buffer_rows', f'{grid.ring.count}/{grid.ring.capacity}'),
-            ('encounter_period_s', _fmt(self.encounter_period)),
-            ('encounter_period_estimate_s', _fmt(te_estimate)),
-            ('dt_s', _fmt(grid.dt)),
-            ('grid_rows_total', str(grid.rows_total)),
-            ('gaps_bridged', str(grid.gaps_bridged)),
+        failures = [
             ('fit_failures', str(self.fit_failures)),
             ('modes_failures', str(self.modes_failures)),
             ('selection_workers_started', str(self.workers_started)),
             ('nonfinite_forecasts', str(self.nonfinite_forecasts)),
             ('internal_errors', str(self.internal_errors)),
-            ('skill_forecasts_scored', str(skill.completed)),
         ]
-        values += [(f'rejected_{k}', str(v)) for k, v in grid.rejected.items()]
-        values += [(f'reset_{k}', str(v)) for k, v in grid.resets.items()]
-        for label, per_wave in (('skill_nrmse', skill.skill),
-                                ('baseline_nrmse', skill.baseline_skill),
-                                ('coverage', skill.coverage)):
-            values += [(f'{label}_now_{i + 1}', _fmt(x)) for i, x in enumerate(per_wave)]
+        values = counter_values(self.published, self.latency_summary(), self.grid,
+                                self.encounter_period, failures, self.skill)
         values += [('method', self.config['method']), ('choice', self.choice)]
         if self.config['method'] == 'auto':
             age = (None if self._modes_fitted_at is None
                    else time.monotonic() - self._modes_fitted_at)
-            values += [('modes_age_s', _fmt(age)),
-                       ('modes_cpu_ms', _fmt(self._modes_cost * 1e3))]
+            values += [('modes_age_s', fmt(age)),
+                       ('modes_cpu_ms', fmt(self._modes_cost * 1e3))]
         return values
