@@ -4,6 +4,7 @@
 import hashlib
 import json
 from pathlib import Path
+import shutil
 import sys
 
 from mcap.reader import make_reader
@@ -19,6 +20,7 @@ from ship_dmd_forecast.bagio.writer import (CUSTOM_DATA_KEY, DEFAULT_OFFSETS_S,
                                             SIDECAR_NAME, write_bag)
 from ship_dmd_forecast.messages import (euler_to_quaternion, FIELDS, quaternion_to_euler,
                                         TOPICS)
+from ship_dmd_forecast.simulation import dtmb5415m
 from ship_dmd_forecast.simulation.record import ShipRecord
 import yaml
 
@@ -546,17 +548,129 @@ def test_committed_bags_size():
     assert total < 60e6
 
 
-def test_short_bags_regenerate_identically(tmp_path):
-    """make_bags regenerates the short bags identically (decoded and byte for byte)."""
-    names = ['5415m_short', 'kcs_short']
-    make_bags.main(['--out', str(tmp_path)] + [f'--only={name}' for name in names])
-    for name in names:
-        committed = sorted(p.name for p in (BAGS_DIR / name).iterdir())
-        assert sorted(p.name for p in (tmp_path / name).iterdir()) == committed
-        fresh, old = read_bag(tmp_path / name), read_bag(BAGS_DIR / name)
-        for kind in old.topics:
-            assert np.array_equal(fresh[kind].values, old[kind].values)
-            assert np.array_equal(fresh[kind].stamps_ns, old[kind].stamps_ns)
-        for item in committed:
-            assert (tmp_path / name / item).read_bytes() == \
-                (BAGS_DIR / name / item).read_bytes(), f'{name}/{item}'
+# A CPU difference (libm, the OpenBLAS kernel chosen at run time) moves the simulators' double
+# results by a few ulp, and a stored float32 value flips to its neighbour where the double sat at
+# a rounding boundary: 1 of 156 013 values (6.3e-8 relative) on an AMD EPYC against the committed
+# bags. A regression (a changed coefficient) moves nearly every value by many float32 steps, which
+# these bounds cannot hide (test_regeneration_check_detects_a_changed_coefficient).
+MAX_FLOAT32_STEPS = 1
+MAX_CHANGED_FRACTION = 1e-4
+# Floats in the metadata are double-precision summaries of the same run (maxima, deviations).
+METADATA_RTOL = 1e-9
+SHORT_BAGS = ('5415m_short', 'kcs_short')
+
+
+def float32_steps(fresh, old):
+    """Return how many float32 rounding steps separate ``fresh`` from ``old``, elementwise."""
+    def ordinal(values):
+        bits = np.asarray(values, np.float32).view(np.int32).astype(np.int64)
+        return np.where(bits < 0, -(2 ** 31) - bits, bits)  # sign-magnitude onto a line
+    return np.abs(ordinal(fresh) - ordinal(old))
+
+
+def json_differences(fresh, old, where):
+    """Return where two decoded JSON documents differ (floats within METADATA_RTOL)."""
+    if isinstance(old, dict) and isinstance(fresh, dict):
+        if sorted(fresh) != sorted(old):
+            return [f'{where}: keys {sorted(set(fresh) ^ set(old))}']
+        return [p for key in old for p in json_differences(fresh[key], old[key], f'{where}.{key}')]
+    if isinstance(old, list) and isinstance(fresh, list) and len(fresh) == len(old):
+        return [p for i, pair in enumerate(zip(fresh, old))
+                for p in json_differences(*pair, f'{where}[{i}]')]
+    if type(old) is float and type(fresh) is float:
+        return [] if abs(fresh - old) <= METADATA_RTOL * abs(old) else [f'{where}: {fresh} {old}']
+    return [] if type(fresh) is type(old) and fresh == old else [f'{where}: {fresh!r} {old!r}']
+
+
+def bag_metadata(bag):
+    """Return the sidecar less its SHA-256, and metadata.yaml with its custom data decoded."""
+    sidecar = json.loads((Path(bag) / SIDECAR_NAME).read_text())
+    sidecar.pop('storage_sha256')
+    info = yaml.safe_load((Path(bag) / 'metadata.yaml').read_text())
+    custom = info['rosbag2_bagfile_information']['custom_data']
+    for key, text in custom.items():  # rosbag2 custom data are strings; some hold JSON
+        try:
+            custom[key] = json.loads(text)
+        except ValueError:
+            pass
+    return {'sidecar': sidecar, 'metadata.yaml': info}
+
+
+def regeneration_differences(fresh_dir, old_dir):
+    """Return what separates a regenerated bag from a committed one beyond a CPU's rounding."""
+    files = sorted(p.name for p in Path(old_dir).iterdir())
+    if sorted(p.name for p in Path(fresh_dir).iterdir()) != files:
+        return [f'files differ from {files}']
+    fresh, old = read_bag(fresh_dir), read_bag(old_dir)
+    if sorted(fresh.topics) != sorted(old.topics):
+        return [f'topics {sorted(fresh.topics)} against {sorted(old.topics)}']
+    problems = []
+    for kind in old.topics:
+        if not np.array_equal(fresh[kind].stamps_ns, old[kind].stamps_ns):
+            problems.append(f'{kind}: message counts or stamps differ')
+        elif fresh[kind].values.shape != old[kind].values.shape:
+            problems.append(f'{kind}: fields differ')
+        else:
+            steps = float32_steps(fresh[kind].values, old[kind].values)
+            changed = np.count_nonzero(steps)
+            if steps.max() > MAX_FLOAT32_STEPS or changed > MAX_CHANGED_FRACTION * steps.size:
+                problems.append(f'{kind}: {changed} of {steps.size} values changed, by up to '
+                                f'{steps.max()} float32 steps')
+    fresh_meta, old_meta = bag_metadata(fresh_dir), bag_metadata(old_dir)
+    return problems + json_differences(fresh_meta, old_meta, Path(old_dir).name)
+
+
+@pytest.fixture(scope='module')
+def regenerated(tmp_path_factory):
+    """Return the directory of the short bags written anew by make_bags."""
+    out = tmp_path_factory.mktemp('regenerated')
+    make_bags.main(['--out', str(out)] + [f'--only={name}' for name in SHORT_BAGS])
+    return out
+
+
+def test_float32_steps_closed_forms():
+    """Neighbouring float32 values are one step apart, across zero and a power of two."""
+    one = np.float32(1.0)
+    below = np.nextafter(one, np.float32(0))
+    tiny = np.nextafter(np.float32(0), one)
+    assert float32_steps([one, one, -one, tiny, 0.0], [below, one, -below, -tiny, 0.0]).tolist() \
+        == [1, 0, 1, 2, 0]
+    assert float32_steps([np.nextafter(one, np.float32(2))], [below])[0] == 2
+
+
+@pytest.mark.parametrize('name', SHORT_BAGS)
+def test_short_bags_regenerate(regenerated, name):
+    """Regenerate a short bag: its files, topics, stamps and metadata and nearly all values agree.
+
+    The values lie within one float32 step of the committed ones, at most 1e-4 of them
+    changed. On the machine that wrote the committed bags the regeneration is bit for bit;
+    another CPU may round a few values the other way (see MAX_FLOAT32_STEPS).
+    """
+    assert regeneration_differences(regenerated / name, BAGS_DIR / name) == []
+
+
+def test_regeneration_check_detects_a_changed_coefficient(monkeypatch, tmp_path):
+    """A 1 % change of one simulator coefficient fails the regeneration check."""
+    monkeypatch.setattr(dtmb5415m, 'RESIDUAL_ROLL_ZETA', dtmb5415m.RESIDUAL_ROLL_ZETA * 1.01)
+    make_bags.main(['--out', str(tmp_path), '--only=5415m_short'])
+    problems = regeneration_differences(tmp_path / '5415m_short', BAGS_DIR / '5415m_short')
+    assert any(p.startswith('odometry:') for p in problems), problems
+
+
+def test_regeneration_check_detects_changed_metadata(regenerated, tmp_path):
+    """A changed seed or a float moved by 1e-6 fails the check; a move by 1e-12 does not."""
+    bag = tmp_path / 'kcs_short'
+    shutil.copytree(regenerated / 'kcs_short', bag)
+    sidecar = json.loads((bag / SIDECAR_NAME).read_text())
+
+    def differences(section, key, value):
+        changed = json.loads(json.dumps(sidecar))
+        changed[section][key] = value
+        (bag / SIDECAR_NAME).write_text(json.dumps(changed))
+        return regeneration_differences(bag, BAGS_DIR / 'kcs_short')
+
+    assert differences('run', 'seed', sidecar['run']['seed'] + 1)[0].startswith(
+        'kcs_short.sidecar.run.seed:')
+    period = sidecar['run']['mean_encounter_period_s']
+    assert len(differences('run', 'mean_encounter_period_s', period * (1 + 1e-6))) == 1
+    assert differences('run', 'mean_encounter_period_s', period * (1 + 1e-12)) == []
