@@ -1,0 +1,217 @@
+# Copyright 2026 ship_dmd_forecast contributors
+# SPDX-License-Identifier: Apache-2.0
+"""Calm-window probabilities against closed forms (ship_dmd_forecast.quiescence)."""
+import math
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+from scipy.special import erf
+from scipy.stats import norm
+from ship_dmd_forecast.messages import euler_to_quaternion
+from ship_dmd_forecast.quiescence import (assess, climatology, key_values, observed,
+                                          parse_limit, parse_limits, point_vertical_motion,
+                                          PRESETS, unavailable)
+
+DT = 0.5
+NAMES = ['heave', 'roll', 'pitch']
+ROLL = parse_limits(['roll abs 2.5 deg'])
+
+
+def _roll_paths(roll_rad):
+    """Paths (n, steps, 3) with the given roll and zero heave and pitch."""
+    roll_rad = np.atleast_2d(roll_rad)
+    paths = np.zeros(roll_rad.shape + (3,))
+    paths[..., 1] = roll_rad
+    return paths
+
+
+HISTORY = np.zeros((10, 3))
+
+
+def _no_run(p, n_op, length):
+    """P(no n_op consecutive successes among `length` Bernoulli(p) trials), by recursion."""
+    state = np.zeros(n_op)            # state[j]: probability the current run has length j
+    state[0] = 1.0
+    for _ in range(length):
+        new = np.zeros(n_op)
+        new[0] = (1 - p) * state.sum()
+        new[1:] = p * state[:-1]      # a run reaching n_op leaves the no-run set
+        state = new
+    return state.sum()
+
+
+def test_independent_gaussian_leads():
+    rng = np.random.default_rng(4)
+    n, steps, sigma, n_op = 40000, 12, 0.04, 3
+    paths = _roll_paths(sigma * rng.standard_normal((n, steps)))
+    q = assess(paths, NAMES, DT, HISTORY, ROLL, t_op_s=n_op * DT, confidence=0.5)
+    p = erf(math.radians(2.5) / (sigma * math.sqrt(2)))
+    se = lambda x: 5 * math.sqrt(x * (1 - x) / n)  # noqa: E731
+    assert q.n_op == n_op
+    np.testing.assert_allclose(q.p_within, p, atol=se(p))
+    np.testing.assert_allclose(q.p_complete, p ** n_op, atol=se(p ** n_op))
+    p_window = 1 - _no_run(p, n_op, steps)
+    assert abs(q.p_window - p_window) < se(p_window)
+    # first window at s: no run before s - 1, lead s - 1 out (s > 0), then n_op in
+    first = [p ** n_op] + [_no_run(p, n_op, s - 1) * (1 - p) * p ** n_op
+                           for s in range(1, steps - n_op + 1)]
+    assert abs(sum(first) - p_window) < 1e-12       # the two closed forms agree
+    expected = DT * sum((s + 1) * f for s, f in enumerate(first)) / p_window
+    assert abs(q.expected_start_s - expected) < 0.02
+    assert q.state == ('go' if p ** n_op >= 0.5 else 'no-go')
+
+
+@pytest.mark.parametrize('sigma_order', ['increasing', 'decreasing'])
+def test_perfectly_correlated_leads(sigma_order):
+    n, steps, n_op = 20000, 10, 2
+    sigma = np.linspace(0.02, 0.08, steps)
+    if sigma_order == 'decreasing':
+        sigma = sigma[::-1]
+    z = norm.ppf((np.arange(n) + 0.5) / n)          # stratified: errors O(1/n)
+    paths = _roll_paths(z[:, None] * sigma[None, :])
+    p_lead = erf(math.radians(2.5) / (sigma * math.sqrt(2)))
+    starts = steps - n_op + 1
+    p_complete = np.array([p_lead[s:s + n_op].min() for s in range(starts)])
+    confidence = 0.5 * (p_complete.min() + p_complete.max())
+    q = assess(paths, NAMES, DT, HISTORY, ROLL, t_op_s=n_op * DT, confidence=confidence)
+    np.testing.assert_allclose(q.p_within, p_lead, atol=3 / n)
+    np.testing.assert_allclose(q.p_complete, p_complete, atol=3 / n)
+    assert abs(q.p_window - p_complete.max()) < 3 / n
+    first_confident = np.flatnonzero(p_complete >= confidence)[0]
+    assert q.seconds_to_window == pytest.approx((first_confident + 1) * DT)
+    if sigma_order == 'increasing':       # a path has a window iff its first start is one
+        assert q.expected_start_s == pytest.approx(DT)
+        assert q.state == 'go'
+    else:                                 # first window at s when |z| in (thr/s_{s-1}, thr/s_s]
+        first = np.diff(np.concatenate([[0.0], p_complete]))
+        expected = DT * np.sum((np.arange(starts) + 1) * first) / p_complete.max()
+        assert q.expected_start_s == pytest.approx(expected, abs=0.01)
+        assert q.state == 'amber'
+
+
+def test_deterministic_paths():
+    roll = np.radians([0, 0, 3, 0, 0, 0, 3, 0, 0, 0])
+    paths = np.repeat(_roll_paths(roll), 5, axis=0)
+    q = assess(paths, NAMES, DT, HISTORY, ROLL, t_op_s=1.2, confidence=0.9)   # 3 leads
+    assert q.n_op == 3
+    np.testing.assert_array_equal(q.p_within, [1, 1, 0, 1, 1, 1, 0, 1, 1, 1])
+    np.testing.assert_array_equal(q.p_complete, [0, 0, 0, 1, 0, 0, 0, 1])
+    assert (q.p_window, q.state) == (1.0, 'amber')
+    assert q.seconds_to_window == q.expected_start_s == 4 * DT
+    assert q.p_next_window == 1.0
+    assert q.p_window_by(3.5 * DT) == 0.0 and q.p_window_by(4 * DT) == 1.0
+    assert observed(paths[0], NAMES, DT, HISTORY, ROLL, 1.2) == 3
+    go = assess(paths, NAMES, DT, HISTORY, ROLL, t_op_s=1.0, confidence=0.9)  # 2 leads
+    assert (go.state, go.seconds_to_window) == ('go', DT)
+    never = assess(paths, NAMES, DT, HISTORY, ROLL, t_op_s=2.0, confidence=0.9)
+    assert (never.state, never.p_window, never.expected_start_s) == ('no-go', 0.0, None)
+    assert never.seconds_to_window is None and never.p_next_window is None
+    assert observed(paths[0], NAMES, DT, HISTORY, ROLL, 2.0) == -1
+
+
+def test_deviation_from_the_recent_mean():
+    history = np.zeros((20, 3))
+    history[:, 0] = np.where(np.arange(20) < 12, 0.0, 10.0)     # the last 8 rows at 10 m
+    paths = np.zeros((1, 4, 3))
+    paths[0, :, 0] = [10.2, 10.4, 9.7, 10.0]
+    dev = parse_limits(['heave dev 0.35 m'])
+    q = assess(paths, NAMES, DT, history, dev, 0.5, 0.5, mean_samples=8)
+    np.testing.assert_array_equal(q.p_within, [1, 0, 1, 1])
+    everything = assess(paths, NAMES, DT, history, dev, 0.5, 0.5)         # mean 4 m
+    np.testing.assert_array_equal(everything.p_within, 0)
+    absolute = assess(paths, NAMES, DT, history, parse_limits(['heave abs 10.3 m']), 0.5, 0.5)
+    np.testing.assert_array_equal(absolute.p_within, [1, 0, 1, 1])
+
+
+def test_deck_point_matches_a_rotation_of_the_hull():
+    roll, pitch, yaw = np.radians([3.0, -2.0, 7.0]), np.radians([1.5, 2.0, -1.0]), [0.4] * 3
+    point = np.array([-40.0, 6.0, 0.0])
+    rotated = Rotation.from_quat(euler_to_quaternion(roll, pitch, yaw)).apply(point)
+    np.testing.assert_allclose(point_vertical_motion(0.5, roll, pitch, point[:2]),
+                               0.5 + rotated[:, 2], atol=1e-12)
+
+
+def test_deck_vertical_velocity_limits():
+    steps, point = 6, (-50.0, 0.0)
+    pitch = np.radians(0.2) * np.arange(1, steps + 1) ** 2         # accelerating bow-up/down
+    paths = np.zeros((1, steps, 3))
+    paths[0, :, 2] = pitch
+    vertical = 50.0 * np.sin(np.concatenate([[0.0], pitch]))      # -x sin(pitch), x = -50
+    speed = np.abs(np.diff(vertical)) / DT
+    limit = parse_limits(['deck_vertical_velocity abs 1.5 m/s'])
+    q = assess(paths, NAMES, DT, HISTORY, limit, DT, 0.5, deck_point=point)
+    np.testing.assert_array_equal(q.p_within, speed <= 1.5)
+    assert 0 < (speed <= 1.5).sum() < steps                       # the test separates
+    position = parse_limits(['deck_vertical abs 1.0 m'])
+    q = assess(paths, NAMES, DT, HISTORY, position, DT, 0.5, deck_point=point)
+    np.testing.assert_array_equal(q.p_within, np.abs(vertical[1:]) <= 1.0)
+
+
+def test_stanag_preset_binds_the_limit_violated_most():
+    limits = parse_limits(PRESETS['stanag4154'])
+    assert [limit.threshold for limit in limits] == pytest.approx(
+        [math.radians(2.5), math.radians(1.5), 1.0])
+    paths = np.zeros((3, 4, 3))
+    paths[:, :, 2] = math.radians(2.0)          # pitch out everywhere, roll never
+    paths[0, :2, 1] = math.radians(3.0)
+    q = assess(paths, NAMES, DT, HISTORY, limits, DT, 0.5)
+    assert q.binding_limit == 'pitch abs 1.5 deg' and q.state == 'no-go'
+
+
+def test_climatology_counts_the_history_record():
+    roll = np.radians([0, 0, 3, 0, 0, 3, 3, 0, 0, 0, 3, 0])
+    history = _roll_paths(roll)[0]
+    # windows of 2 leads start at rows 0 (0-1), 3 (3-4), 7 (7-8), 8 (8-9);
+    # origin o sees leads o+1 .. and asks for a start among its first 2 leads
+    starts = {0, 3, 7, 8}
+    origins = range(len(roll) - 1 - 2 - 1 + 1)
+    hits = [any(o + 1 + j in starts for j in range(2)) for o in origins]
+    assert climatology(history, NAMES, DT, ROLL, 2 * DT, 2 * DT) == pytest.approx(np.mean(hits))
+    assert climatology(history[:3], NAMES, DT, ROLL, 2 * DT, 2 * DT) is None
+
+
+def test_key_values_are_finite_numbers_or_none():
+    roll = np.radians([0, 0, 3, 0, 0, 0, 3, 0, 0, 0])
+    for t_op in (1.0, 1.2, 2.0):
+        q = assess(_roll_paths(roll), NAMES, DT, HISTORY, ROLL, t_op, 0.9)
+        values = dict(key_values(q, t_op, 0.9, ['roll abs 2.5 deg'], 1))
+        assert values['state'] == q.state
+        for key in ('p_window', 'expected_start_s', 'seconds_to_window', 'p_next_window',
+                    'p_go_now', 'dt_s', 'horizon_s', 't_op_s', 'confidence'):
+            assert values[key] == 'none' or math.isfinite(float(values[key]))
+        assert len(values['p_within'].split(',')) == 10
+        assert len(values['p_complete'].split(',')) == 10 - q.n_op + 1
+    assert dict(unavailable('method paper', 1.0, 0.9, []))['state'] == 'unavailable'
+
+
+@pytest.mark.parametrize('text', ['roll abs', 'bow abs 1', 'roll max 1 deg', 'roll abs x deg',
+                                  'roll abs 1 m', 'roll abs -1 deg', 'roll abs nan',
+                                  'heave dev 0 m', 'heave abs inf m'])
+def test_bad_limits(text):
+    with pytest.raises(ValueError):
+        parse_limit(text)
+
+
+def test_bad_input():
+    paths = _roll_paths(np.zeros((2, 4)))
+    ok = {'names': NAMES, 'dt': DT, 'history': HISTORY, 'limits': ROLL, 't_op_s': DT,
+          'confidence': 0.5}
+    assess(paths, **ok)
+    bad = [{'names': ['heave', 'roll']}, {'names': ['roll', 'roll', 'pitch']},
+           {'dt': 0.0}, {'dt': float('nan')}, {'history': np.zeros((0, 3))},
+           {'history': np.full((4, 3), np.inf)}, {'limits': ()}, {'t_op_s': 0.0},
+           {'t_op_s': 5 * DT}, {'confidence': 1.0}, {'confidence': 0.0},
+           {'names': ['heave', 'sway', 'pitch']}]           # roll missing
+    for change in bad:
+        with pytest.raises(ValueError):
+            assess(paths, **{**ok, **change})
+    for wrong in (np.zeros((4, 3)), np.full((2, 4, 3), np.nan), np.zeros((2, 0, 3))):
+        with pytest.raises(ValueError):
+            assess(wrong, **ok)
+    with pytest.raises(ValueError):
+        parse_limits(['roll abs 1 deg', 'roll dev 2 deg'])
+    with pytest.raises(ValueError):
+        parse_limits('roll abs 1 deg')
+    with pytest.raises(ValueError):
+        climatology(HISTORY, NAMES, DT, ROLL, DT, 0.1 * DT)
