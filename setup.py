@@ -17,7 +17,8 @@ setup(
         ('share/' + PACKAGE, ['package.xml']),
         ('share/' + PACKAGE + '/config', glob('config/*.yaml')),
     ],
-    install_requires=['setuptools', 'numpy', 'scipy', 'mcap', 'mcap-ros2-support', 'rosbags'],
+    install_requires=['setuptools', 'numpy', 'scipy', 'mcap', 'mcap-ros2-support', 'rosbags',
+                      'tqdm'],
     extras_require={
         'test': ['pytest', 'pydmd', 'shipmmg==0.0.11'],
         'report': ['matplotlib'],

@@ -197,10 +197,10 @@ def _p(name, type_, default, unit, description, **kwargs):
 
 #: Every forecaster parameter, in declaration order.
 PARAMETERS = (
-    _p('method', str, 'paper', '',
-       'forecaster: auto (ship_dmd_forecast.auto.AutoForecaster, backtested selection with '
-       'calibrated intervals, on history_waves) or paper (ADMD with niw, nde, nts, '
-       'stabilize)', choices=METHODS, restarts='model'),
+    _p('method', str, 'auto', '',
+       'forecaster: auto (the recommendation: ship_dmd_forecast.auto.AutoForecaster, '
+       'backtested selection with calibrated intervals, on history_waves) or paper (exactly '
+       'the paper: ADMD with niw, nde, nts, stabilize)', choices=METHODS, restarts='model'),
     _p('history_waves', int, 64, 'encounter waves', 'history the auto method fits and '
        'backtests on', low=8, high=256, restarts='model'),
     _p('reselect_every', int, 8, 'refits',

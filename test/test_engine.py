@@ -48,8 +48,8 @@ def feed(engine, items, results=None):
 
 
 def make(**config):
-    """Return an engine for the synthetic record (T_e 2 s unless estimated)."""
-    base = {'variables': VARIABLES, 'niw': 2, 'nde': 0, 'nts': 2, 'now': 1,
+    """Return a paper-mode engine for the synthetic record (T_e 2 s unless estimated)."""
+    base = {'method': 'paper', 'variables': VARIABLES, 'niw': 2, 'nde': 0, 'nts': 2, 'now': 1,
             'encounter_period': 2.0, 'max_gap_s': 0.5}
     base.update(config)
     return ForecastEngine(base)

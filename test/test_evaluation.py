@@ -7,7 +7,6 @@ Every scored number is checked against an independent computation (the single-wi
 API, a direct cross-correlation loop, hand-planted scores), never against printed values.
 """
 import csv
-import io
 import json
 import pathlib
 import shutil
@@ -156,6 +155,20 @@ def test_sharing_equivalent_fits_changes_nothing(series, result):
         np.testing.assert_allclose(shared.bags[0].scores[key], value, rtol=1e-9, atol=1e-9)
 
 
+def test_progress_bar_only_on_a_terminal_or_on_request(series, capsys):
+    """The tqdm bar draws on stderr when asked; by default only on a terminal."""
+    design = study.StudyDesign(niw=(1,), now=(1,), nde=(0,), nts=(0, 2), samples=6, seed=1,
+                               methods=('admd',))
+    tasks = len(study.plan_tasks(design, {0: {'values': series.values, 'origins':
+                                              study.draw_origins(3000, 140, 32, 6, 1)}}))
+    for progress in (None, False):              # pytest's captured stderr is no terminal
+        study.run_study([series], design, modal=False, progress=progress)
+        assert capsys.readouterr().err == ''
+    study.run_study([series], design, modal=False, progress=True)
+    err = capsys.readouterr().err
+    assert 'study' in err and '100%' in err and f'{tasks}/{tasks}' in err
+
+
 def test_constant_channel_chunks_are_fitted_cell_by_cell():
     base = synthetic_series(length=1500, n=3)
     values = base.values.copy()
@@ -280,17 +293,6 @@ def test_tidy_table_has_one_row_per_window_and_setup(tmp_path, result):
     assert int(row['origin_index']) == bag.origins[3]
     persistence = next(r for r in table if r['method'] == 'persistence')
     assert persistence['max_xcorr:v0'] == '' and persistence['niw'] == '0'
-
-
-def test_progress_bar_only_on_a_terminal():
-    quiet = io.StringIO()
-    bar = study.Progress(3, stream=quiet)
-    bar.update(3)
-    assert quiet.getvalue() == ''
-    loud = io.StringIO()
-    bar = study.Progress(2, stream=loud, enabled=True)
-    bar.update(2)
-    assert '100.0%' in loud.getvalue()
 
 
 def test_summary_is_json_and_names_the_best_setups(result):

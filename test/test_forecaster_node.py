@@ -143,8 +143,10 @@ def make_node(background_selection=False, **params):
     """
     Create a ForecasterNode with parameter overrides and recording publishers.
 
+    The method is ``paper`` unless asked (most tests compare with the offline ADMD).
     Selection jobs run in the caller by default, so ``method: auto`` is deterministic.
     """
+    params.setdefault('method', 'paper')
     overrides = [Parameter(k, value=v) for k, v in params.items()]
     node = ForecasterNode(background_selection=background_selection,
                           parameter_overrides=overrides)
@@ -574,6 +576,16 @@ def test_wrong_types_and_read_only_parameters_are_rejected(ros_context):
         node.destroy_node()
 
 
+def test_the_default_method_is_auto(ros_context):
+    """Without a parameter file the node runs the recommended forecaster with bands."""
+    node = ForecasterNode(background_selection=False)
+    try:
+        assert node.get_parameter('method').value == 'auto'
+        assert node.engine.config['method'] == 'auto'
+    finally:
+        node.destroy_node()
+
+
 def test_invalid_initial_parameters_raise(ros_context):
     """Invalid initial parameters raise."""
     with pytest.raises(ValueError, match='nde must be an integer in 0..4'):
@@ -644,3 +656,29 @@ def test_roll_exceedance_probability_against_monte_carlo():
     assert p >= single.max() - 1e-12
     assert exceedance_probability(forecast, lower, upper, limit=5.0, level=0.9) < 1e-12
     assert exceedance_probability(forecast + 1.0, lower + 1.0, upper + 1.0, 0.3, 0.9) == 1.0
+
+
+def test_roll_monitor_words_follow_the_exceedance_probability():
+    """A peak under the limit with a likely exceedance is not 'ok': words come from P."""
+    from scipy.optimize import brentq
+    from scipy.stats import norm
+    from ship_dmd_forecast.ros.roll_monitor import exceedance_probability, verdict
+    limit, level = 0.35, 0.9
+    forecast = np.full(32, 0.3)                      # every step 0.05 under the limit
+
+    def one_step(sigma):                             # P(|0.3 + sigma Z| > limit)
+        return norm.sf((limit - 0.3) / sigma) + norm.cdf((-limit - 0.3) / sigma)
+
+    sigma = brentq(lambda s: one_step(s) - 0.59, 0.01, 10.0, xtol=1e-14)
+    half_width = norm.ppf(0.95) * sigma
+    p = exceedance_probability(forecast, forecast - half_width, forecast + half_width,
+                               limit, level)
+    assert p == pytest.approx(0.59, abs=1e-9)        # a constant forecast: one step's P
+    assert verdict(forecast.max(), limit, p) == 'WARNING'
+    assert [verdict(0.3, limit, q) for q in (0.0, 0.099, 0.1, 0.499, 0.5, 1.0)] == \
+        ['ok', 'ok', 'caution', 'caution', 'WARNING', 'WARNING']
+    assert verdict(0.3, limit) == 'below limit' and verdict(0.4, limit) == 'ABOVE LIMIT'
+    # a point forecast above the limit is always a warning
+    above = forecast + 0.1
+    assert verdict(above.max(), limit, exceedance_probability(
+        above, above - 0.01, above + 0.01, limit, level)) == 'WARNING'

@@ -20,7 +20,7 @@ from .modal import modal_analysis, ModalResult  # noqa: F401
 from .results import (  # noqa: F401
     AUTO, BagResult, BASELINES, CHANNEL_AR, DMD, HANKEL, INTERVAL_STATISTICS, PERIODIC,
     PERSISTENCE, StudyResult, VAR, WINDOW_MEAN, window_scores)
-from .study import Progress, run_study  # noqa: F401
+from .study import run_study  # noqa: F401
 from .summary import (  # noqa: F401
     headline, interval_summary, metric_consistency, modal_summary, paired_test, skill,
     summarize, summarize_bag)

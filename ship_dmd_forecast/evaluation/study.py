@@ -64,10 +64,10 @@ method, chunk of windows) each. A task
 depends only on its inputs, and chunks have a fixed size, so results do not depend on the
 number of workers or on the scheduler (in-process, process pool or Dask).
 """
-import sys
 import time
 
 import numpy as np
+from tqdm import tqdm
 
 from .design import draw_origins, max_cross_correlation, METRICS, standardisation
 from .design import window_indices
@@ -76,49 +76,6 @@ from .methods import history_waves, lag_history
 from .modal import modal_analysis
 from .results import AUTO, BagResult, DMD, HANKEL, PERSISTENCE, StudyResult
 from .tasks import persistence_scores, plan_method_tasks, plan_tasks
-
-
-class Progress:
-    """
-    Minimal progress bar on a terminal; silent when the stream is not a TTY.
-
-    Parameters
-    ----------
-    total : int
-        Number of steps.
-    label : str
-        Text before the bar.
-    stream : file, optional
-        Output stream (default ``sys.stderr``).
-    enabled : bool or None, optional
-        Force on or off; ``None`` shows the bar only when ``stream`` is a TTY.
-
-    """
-
-    def __init__(self, total, label='study', stream=None, enabled=None):
-        self.stream = sys.stderr if stream is None else stream
-        isatty = getattr(self.stream, 'isatty', lambda: False)
-        self.enabled = isatty() if enabled is None else bool(enabled)
-        self.total = max(int(total), 1)
-        self.label = label
-        self.done = 0
-        self.start = time.monotonic()
-        self._last = -1.0
-
-    def update(self, steps=1):
-        """Advance by ``steps`` and redraw at most ten times a second."""
-        self.done += steps
-        now = time.monotonic()
-        if self.enabled and (now - self._last > 0.1 or self.done >= self.total):
-            self._last = now
-            fraction = min(self.done / self.total, 1.0)
-            bar = '#' * int(30 * fraction)
-            elapsed = now - self.start
-            self.stream.write(f'\r{self.label} [{bar:<30}] {100 * fraction:5.1f}% '
-                              f'{elapsed:6.1f} s')
-            if self.done >= self.total:
-                self.stream.write('\n')
-            self.stream.flush()
 
 
 def run_study(series, design, workers=1, scheduler=None, progress=None, modal=True,
@@ -137,7 +94,8 @@ def run_study(series, design, workers=1, scheduler=None, progress=None, modal=Tr
     scheduler : str or dask.distributed.Client, optional
         Dask scheduler address (``tcp://host:port``) or client; overrides ``workers``.
     progress : bool or None, optional
-        Progress bar: ``None`` shows it on a terminal only.
+        tqdm progress bar on stderr: ``None`` (default) shows it only when stderr is a
+        terminal, ``False`` never, ``True`` always.
     modal : bool, optional
         Also run :func:`modal_analysis` on every series (default True).
     modal_waves : int, optional
@@ -183,7 +141,9 @@ def _run_study(series, design, workers, scheduler, progress, modal, modal_waves,
         bags.append(BagResult(series=record, origins=origins, mean=mean, scale=scale,
                               history_waves=waves))
     tasks = plan_method_tasks(design, payloads) + plan_tasks(design, payloads, share_equivalent)
-    bar = Progress(len(tasks) + (len(series) if modal else 0), enabled=progress)
+    # disable=None: tqdm draws only when stderr is a terminal
+    bar = tqdm(total=len(tasks) + (len(series) if modal else 0), desc='study', unit='task',
+               disable=None if progress is None else not progress, leave=True)
     args = (spw, design.now, design.stabilize)
     results, label = run_tasks(tasks, payloads, args, workers, scheduler, bar.update)
     _assemble(bags, design, tasks, results)
@@ -203,6 +163,7 @@ def _run_study(series, design, workers, scheduler, progress, modal, modal_waves,
                                        nts=modal_setup[1], stabilize=design.stabilize,
                                        samples_per_wave=spw)
             bar.update()
+    bar.close()
     return StudyResult(design=design, bags=bags, runtime_s=time.monotonic() - start_time,
                        workers=None if scheduler is not None else max(int(workers or 1), 1),
                        scheduler=label)

@@ -10,10 +10,12 @@ horizon, when it is predicted to happen (bag/ROS time = ``header.stamp`` +
 consumer: find the variable by name in ``joint_names`` (never by position), take timing
 from ``header.stamp`` and ``time_from_start`` (never from the arrival time).
 
-With ``method: auto`` the forecaster also publishes its prediction interval
+With ``method: auto`` (the default) the forecaster also publishes its prediction interval
 (``~/forecast/lower`` and ``~/forecast/upper``, same stamp and timing); the monitor then
-logs the probability that the variable exceeds its limit somewhere over the horizon
-(:func:`exceedance_probability`).
+logs, with the peak, the probability that the variable exceeds its limit somewhere over the
+horizon (:func:`exceedance_probability`) and words from that probability
+(:func:`verdict`: ``ok`` below 0.1, ``caution`` below 0.5, ``WARNING`` from 0.5). Without a
+band it can only say whether the point forecast is above the limit.
 
 Parameters: ``trajectory_topic`` (default ``/forecaster/forecast/trajectory``; the band
 topics are its siblings ``lower`` and ``upper``), ``variable`` (``roll``), ``limit`` (0.35
@@ -95,6 +97,38 @@ def exceedance_probability(forecast, lower, upper, limit, level):
     return float(min(1.0, norm.sf(above) + norm.cdf(below)))
 
 
+#: P(exceed) from which the words are ``caution`` and ``WARNING``.
+CAUTION_PROBABILITY = 0.1
+WARNING_PROBABILITY = 0.5
+
+
+def verdict(magnitude, limit, probability=None):
+    """
+    Return the words of one forecast: from its exceedance probability when there is one.
+
+    A point forecast that exceeds the limit has ``probability > 0.5`` (its own step's error
+    is below the median), so the words never contradict the peak either.
+
+    Parameters
+    ----------
+    magnitude, limit : float
+        Predicted peak ``|x|`` and the limit, same unit.
+    probability : float or None
+        :func:`exceedance_probability` of the forecast, None without a band.
+
+    Returns
+    -------
+    str
+        ``ok``, ``caution`` or ``WARNING``; without a band ``below limit`` or ``ABOVE LIMIT``.
+
+    """
+    if probability is None:
+        return 'ABOVE LIMIT' if magnitude > limit else 'below limit'
+    if probability >= WARNING_PROBABILITY:
+        return 'WARNING'
+    return 'caution' if probability >= CAUTION_PROBABILITY else 'ok'
+
+
 class RollMonitor(Node):
     """Logs the predicted peak of one variable for every forecast."""
 
@@ -111,6 +145,7 @@ class RollMonitor(Node):
         self.last = None
         self.probability = None
         self._warned = False
+        self._bands_seen = False
         self._latest = {}
         qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         self.create_subscription(JointTrajectory, topic, self.on_trajectory, qos)
@@ -130,20 +165,28 @@ class RollMonitor(Node):
                 self._warned = True
             return
         self.last = result
-        magnitude, value, lead, when = result
-        scale, unit = (180.0 / math.pi, 'deg') if self.degrees else (1.0, '')
-        verdict = 'ABOVE LIMIT' if magnitude > self.limit else 'ok'
-        self.get_logger().info(
-            f'predicted max |{self.variable}| {magnitude * scale:.2f} {unit} '
-            f'({value * scale:+.2f}) in {lead:.1f} s (t = {when:.1f} s), '
-            f'limit {self.limit * scale:.1f} {unit}: {verdict}')
+        self.probability = None
+        if not self._bands_seen:      # a paper-mode forecaster: no band will follow
+            self._report(None)
         self._latest['forecast'] = msg
         self._band_probability()
 
     def on_band(self, band, msg):
         """Keep the latest lower or upper band; report once all three match."""
+        self._bands_seen = True
         self._latest[band] = msg
         self._band_probability()
+
+    def _report(self, probability):
+        """Log the last peak, with its exceedance probability if known, and the words."""
+        magnitude, value, lead, when = self.last
+        scale, unit = (180.0 / math.pi, 'deg') if self.degrees else (1.0, '')
+        risk = '' if probability is None else f', P(exceed) {probability:.2f}'
+        self.get_logger().info(
+            f'predicted max |{self.variable}| {magnitude * scale:.2f} {unit} '
+            f'({value * scale:+.2f}) in {lead:.1f} s (t = {when:.1f} s), '
+            f'limit {self.limit * scale:.1f} {unit}{risk}: '
+            f'{verdict(magnitude, self.limit, probability)}')
 
     def _band_probability(self):
         msgs = [self._latest.get(k) for k in ('forecast', 'lower', 'upper')]
@@ -157,8 +200,8 @@ class RollMonitor(Node):
         series = [[p.positions[j] for p in m.points] for m in msgs]
         self.probability = exceedance_probability(*series, self.limit, self.level)
         self._latest.clear()
-        self.get_logger().info(f'probability that |{self.variable}| exceeds the limit over '
-                               f'the horizon: {self.probability:.3f}')
+        if self.last is not None:
+            self._report(self.probability)
 
 
 def _run(argv):
