@@ -5,6 +5,8 @@ import numpy as np
 import pytest
 
 from ship_dmd_forecast.auto import AutoForecaster, damped, free_growth, MAX_GROWTH
+from ship_dmd_forecast.auto_calibration import conformal_calibration
+from ship_dmd_forecast.auto_selection import backtest_origins
 
 DT = 0.5
 SPW = 16
@@ -83,21 +85,21 @@ def test_interval_coverage_near_nominal_over_independent_replications():
 def test_backtest_fits_do_not_look_ahead():
     x = ar2(1000, seed=23)
     model = AutoForecaster(samples_per_wave=SPW, now=2)
-    origins = model._backtest_origins(x.shape[0])
+    origins = backtest_origins(x.shape[0], model.history, model.steps, model.samples_per_wave)
     j = len(origins) // 2
     origin = origins[j]
     perturbed = x.copy()
     perturbed[origin:] += 100.0 * np.random.default_rng(0).standard_normal(
         perturbed[origin:].shape)
-    a = [c[j] for c in model._fit_candidates(x, origins)]
-    b = [c[j] for c in model._fit_candidates(perturbed, origins)]
+    a = [c[j] for c in model._models.fit(x, origins)]
+    b = [c[j] for c in model._models.fit(perturbed, origins)]
     for before, after in zip(a, b):
         np.testing.assert_array_equal(before, after)
     # and that backtest model is the final model of a fit on the data up to the origin
     alone = AutoForecaster(samples_per_wave=SPW, now=2).fit(x[:origin], DT)
     for final, backtest in zip(alone._state['coefficients'], a):
         np.testing.assert_allclose(final, backtest, rtol=1e-7, atol=1e-9)
-    assert not np.allclose(model._fit_candidates(perturbed, origins)[0][0], a[0])
+    assert not np.allclose(model._models.fit(perturbed, origins)[0][0], a[0])
 
 
 def test_conservative_selection_on_white_noise():
@@ -185,7 +187,7 @@ def test_nested_candidates_share_one_factorisation_and_match_least_squares():
     from ship_dmd_forecast.baselines import VAR
     x = ar2(900, seed=27, channels=3)
     model = AutoForecaster(samples_per_wave=SPW, now=1)
-    assert model._hosts[0] == model._hosts[1] == 1          # lags 0..16 nest in 0..24 (x2)
+    assert model._models.hosts[0] == model._models.hosts[1] == 1          # lags 0..16 nest in 0..24 (x2)
     model.fit(x, DT)
     for c, candidate in enumerate(model.candidates[:2]):
         # the final model trains on every pair after the auto model's lag history
@@ -345,8 +347,8 @@ def weighted_conformal_half_width(residuals, valid, origins, spw, now, level, ha
 
 @pytest.mark.parametrize('half_life', [8.0, np.inf])
 def test_weighted_conformal_calibration_against_direct_loops(monkeypatch, half_life):
-    import ship_dmd_forecast.auto as auto
-    monkeypatch.setattr(auto, 'RECENCY_HALF_LIFE', half_life)
+    import ship_dmd_forecast.auto_calibration as calibration
+    monkeypatch.setattr(calibration, 'RECENCY_HALF_LIFE', half_life)
     spw, now, n, level = 4, 2, 2, 0.8
     model = AutoForecaster(samples_per_wave=spw, now=now)
     length = 1000
@@ -354,7 +356,8 @@ def test_weighted_conformal_calibration_against_direct_loops(monkeypatch, half_l
     rng = np.random.default_rng(41)
     residuals = rng.standard_normal((12, now * spw, n)) * np.linspace(1, 3, 12)[:, None, None]
     valid = (origins[:, None] + np.arange(now * spw) < length)[..., None]   # as in fit
-    model._calibrate(residuals, valid, origins)
+    model._scale, model._scores, model._cumulative = conformal_calibration(
+        residuals, valid, origins, spw, now)
     model._state = {'forecast': np.zeros((now * spw, n))}
     lo, hi = model.interval(now * spw, level=level)
     expected = weighted_conformal_half_width(residuals, valid, origins, spw, now, level,

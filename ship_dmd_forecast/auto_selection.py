@@ -1,0 +1,348 @@
+# Copyright 2026 ship_dmd_forecast contributors
+# SPDX-License-Identifier: Apache-2.0
+"""
+The candidate models of :class:`ship_dmd_forecast.auto.AutoForecaster` and their selection.
+
+:class:`Candidate` describes one least-squares VAR with Hankel delays (ADMD(NDE 0, NTS q) in
+companion form); :class:`CandidateModels` fits a candidate set at every rolling backtest
+origin at once and forecasts from each; :func:`select_per_wave` keeps the incumbent per
+horizon wave and variable unless another candidate wins by a margin; :func:`combination_weights`
+gives the inverse-MSE weights of the incumbent combination. Reasons and measurements:
+``docs/decisions/auto.md``.
+
+Key decisions (each measured there):
+
+* Candidates :data:`DEFAULT_CANDIDATES`: the study's VAR baseline, a longer-memory VAR and the
+  paper's 5415M ADMD setup in delay form; the naive forecast is always added
+  (``docs/decisions/auto.md#candidates``).
+* The incumbent is the inverse-MSE combination of the two VARs, weights pooled over
+  :data:`COMBINE_POOL_LEADS` leads so they are smooth in the lead (``#incumbent``).
+* Backtests strictly from the past, origins one wave apart; every training window's Gram
+  matrix is a difference of prefix sums of one-wave segment Grams, and nested candidates
+  share one Cholesky factorisation (``#backtests``).
+* Selection by the mean log loss with a margin of :data:`DEFAULT_MARGIN` Newey-West standard
+  errors (Diebold & Mariano 1995), per wave and variable (``#selection``).
+* Ill-posed fits (fewer than :data:`OVERFIT_RATIO` rows per regressor) must also beat the
+  naive forecast in plain mean square error (``#ill-posed-fits``).
+"""
+from dataclasses import dataclass
+import math
+
+import numpy as np
+from scipy.linalg import lapack
+
+from .auto_calibration import newey_west_variance
+from .baselines import lag_rows, penalised_normal_equations, recursive_forecast
+
+#: Leads pooled on either side, in 32nds of a wave, for shrinkage.
+POOL_LEADS = 4
+#: Training rows per regressor below which a least-squares fit counts as ill-posed: its
+#: expected out-of-sample mean square error exceeds the noise by ``p / (m - p - 1)``, more
+#: than half at fewer than 3 rows per regressor (e.g. Hastie, Tibshirani & Friedman 2009,
+#: sec. 7.3).
+OVERFIT_RATIO = 3.0
+#: Fewest waves of training at the first backtest origin.
+MIN_TRAINING_WAVES = 2
+#: Default selection margin: another candidate replaces the incumbent (the combination)
+#: in a horizon wave only if its mean backtest loss is lower by more than this many
+#: standard errors of the loss difference (Diebold & Mariano 1995).
+DEFAULT_MARGIN = 3.0
+#: Default number of leading candidates combined by inverse backtest error into the
+#: incumbent (Bates & Granger 1969).
+DEFAULT_COMBINE = 2
+#: Leads pooled on either side, in 32nds of a wave, for the combination weights.
+COMBINE_POOL_LEADS = 8
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """
+    One delay model of the candidate set.
+
+    Attributes
+    ----------
+    nts : int
+        Lagged copies ``q`` beyond lag 0.
+    lag_stride : int
+        Lag stride in 32nds of a wave (scaled to ``samples_per_wave``).
+    training_waves : float or None
+        Training window in waves (most recent); None: all the past.
+    ridge : float
+        Relative ridge penalty (:func:`ship_dmd_forecast.baselines.solve_lagged`).
+
+    """
+
+    nts: int
+    lag_stride: int
+    training_waves: float = None
+    ridge: float = 1e-6
+
+    def describe(self, samples_per_wave):
+        """Return the candidate in words."""
+        stride = self.stride(samples_per_wave)
+        training = ('all the past' if self.training_waves is None
+                    else f'the last {self.training_waves:g} waves')
+        return (f'VAR lags 0..{self.nts * stride} step {stride} on {training}, '
+                f'ridge {self.ridge:g}')
+
+    def stride(self, samples_per_wave):
+        """Return the lag stride in samples."""
+        return max(1, round(self.lag_stride * samples_per_wave / 32))
+
+
+#: The default candidate set (``docs/decisions/auto.md#candidates``); the combination of the
+#: first two is the incumbent of the selection, and the naive forecast is always added.
+DEFAULT_CANDIDATES = (
+    Candidate(nts=16, lag_stride=2),
+    Candidate(nts=24, lag_stride=2),
+    Candidate(nts=3, lag_stride=1, training_waves=8),
+)
+
+
+def prefix_means(x, origins):
+    """Mean of ``x[:o]`` for every origin ``o``, (J, n)."""
+    return np.cumsum(x, axis=0)[origins - 1] / origins[:, None]
+
+
+def pooled(values, radius):
+    """Sum ``values`` (..., H, n) over leads within ``radius`` of each lead."""
+    cumulative = np.cumsum(values, axis=-2)
+    cumulative = np.concatenate([np.zeros_like(cumulative[..., :1, :]), cumulative], axis=-2)
+    leads = values.shape[-2]
+    upper = np.minimum(np.arange(leads) + radius + 1, leads)
+    lower = np.maximum(np.arange(leads) - radius, 0)
+    return cumulative[..., upper, :] - cumulative[..., lower, :]
+
+
+class CandidateModels:
+    """
+    A candidate set on a grid: lag layouts, training windows and batched least squares.
+
+    Parameters
+    ----------
+    candidates : sequence of Candidate
+        The delay models.
+    samples_per_wave : int
+        Samples per encounter wave; the backtest origins are one wave (``stride``) apart.
+
+    Attributes
+    ----------
+    lags : list of ndarray of int
+        Per candidate its lags [samples].
+    windows : list of int or None
+        Per candidate its training window [samples], a multiple of ``stride``; None: all.
+    hosts : list of int
+        Per candidate the candidate whose regression has its columns as leading ones.
+    history : int
+        Leading samples that only feed lags (the largest lag).
+
+    """
+
+    def __init__(self, candidates, samples_per_wave):
+        self.candidates = tuple(candidates)
+        spw = samples_per_wave
+        self.stride = spw
+        self.lags = [np.arange(c.nts + 1) * c.stride(spw) for c in self.candidates]
+        self.history = int(max(lags[-1] for lags in self.lags))
+        self.windows = [None if c.training_waves is None
+                        else self.stride * max(1, round(c.training_waves * spw / self.stride))
+                        for c in self.candidates]
+        self.hosts = [self._host(c) for c in range(len(self.candidates))]
+
+    def rows(self, x, c):
+        """Lagged rows of candidate ``c``; row ``r`` has target ``x[history + 1 + r]``."""
+        top = int(self.lags[c][-1])
+        return lag_rows(x[self.history - top:], self.lags[c])
+
+    def tails(self, x, origins, c):
+        """Return the samples that candidate ``c``'s lags reach before every origin."""
+        top = int(self.lags[c][-1])
+        return np.stack([x[o - top - 1:o] for o in origins])
+
+    def _prefix_grams(self, rows, counts):
+        """Gram matrices of ``rows[:c]`` for every ``c`` in ``counts`` (descending by stride)."""
+        lowest = int(counts[-1])
+        width = rows.shape[1]
+        segments = rows[lowest:int(counts[0])].reshape(len(counts) - 1, self.stride, width)
+        grams = np.empty((len(counts), width, width))
+        grams[0] = rows[:lowest].T @ rows[:lowest]
+        grams[1:] = np.swapaxes(segments, 1, 2) @ segments
+        for k in range(1, len(counts)):      # a running sum (np.cumsum on axis 0 is slower)
+            grams[k] += grams[k - 1]
+        return grams[::-1]
+
+    def _host(self, c):
+        """Return the candidate whose regression has ``c``'s as its leading columns."""
+        best = c
+        for d, other in enumerate(self.candidates):
+            lags = self.lags[d]
+            if (self.windows[d] == self.windows[c] and other.ridge == self.candidates[c].ridge
+                    and len(lags) > len(self.lags[best])
+                    and np.array_equal(lags[:len(self.lags[c])], self.lags[c])):
+                best = d
+        return best
+
+    def solve_hosted(self, gram, n, wanted):
+        """
+        Solve the candidates ``wanted`` that share the host Gram matrices ``gram`` (B, ...).
+
+        One Cholesky factorisation per matrix: the leading block of the host's factor is the
+        factor of a nested candidate's normal matrix (same penalty on shared columns).
+        """
+        host = self.hosts[wanted[0]]
+        normal, cross = penalised_normal_equations(gram, n, self.candidates[host].ridge)
+        sizes = [1 + n * len(self.lags[c]) for c in wanted]
+        out = {c: np.empty((gram.shape[0], size, n)) for c, size in zip(wanted, sizes)}
+        for b in range(gram.shape[0]):
+            # normal[b] is symmetric: its transpose is the Fortran-ordered matrix, no copy
+            factor, info = lapack.dpotrf(normal[b].T, lower=1, clean=0)
+            for c, size in zip(wanted, sizes):
+                if info == 0:
+                    out[c][b] = lapack.dpotrs(factor[:size, :size], cross[b, :size],
+                                              lower=1)[0]
+                else:            # not numerically positive definite: LU as the baselines
+                    out[c][b] = np.linalg.solve(normal[b, :size, :size], cross[b, :size])
+        return out
+
+    def fit(self, x, origins):
+        """
+        Fit every candidate at every origin (descending; the model knows ``x[0:o]``).
+
+        Returns
+        -------
+        list of ndarray, shape (J, 1 + n (nts + 1), n)
+            Per candidate the coefficients at every origin (:func:`solve_lagged` layout).
+
+        """
+        n = x.shape[1]
+        counts = origins - 1 - self.history            # one-step pairs known at each origin
+        out = [None] * len(self.candidates)
+        for host in sorted(set(self.hosts)):
+            window = self.windows[host]
+            gram = self._prefix_grams(self.rows(x, host), counts)
+            if window is not None:        # training rows since ``window`` samples before o
+                back = window // self.stride
+                if back < len(origins):   # else every origin trains on all it knows
+                    gram[:len(origins) - back] -= gram[back:].copy()
+            wanted = [c for c, h in enumerate(self.hosts) if h == host]
+            for c, coefficients in self.solve_hosted(gram, n, wanted).items():
+                out[c] = coefficients
+        return out
+
+    def refit(self, x, chosen):
+        """Fit the candidates ``chosen`` on all of ``x`` (their training rows): {c: coef}."""
+        out = {}
+        n = x.shape[1]
+        for host in sorted({self.hosts[c] for c in chosen}):
+            rows = self.rows(x, host)
+            if self.windows[host] is not None:
+                rows = rows[-self.windows[host]:]
+            wanted = sorted(c for c in chosen if self.hosts[c] == host)
+            for c, solution in self.solve_hosted((rows.T @ rows)[None], n, wanted).items():
+                out[c] = solution[0]
+        return out
+
+    def forecast(self, x, origins, coefficients, steps):
+        """Forecast every candidate from every origin, (C, J, steps, n)."""
+        out = np.empty((len(self.candidates), len(origins), steps, x.shape[1]))
+        for c, lags in enumerate(self.lags):
+            out[c] = recursive_forecast(self.tails(x, origins, c), coefficients[c], lags, steps)
+        return out
+
+    def ill_posed(self, length, n, count, combine):
+        """Return per row of the backtest errors whether its final fit has too few rows."""
+        pairs = length - 1 - self.history
+        ratio = [min(pairs, window or pairs) / (1.0 + n * len(lags))
+                 for lags, window in zip(self.lags, self.windows)]
+        rows = ratio + [np.inf]                                         # the naive forecast
+        if count > len(rows):                                           # the combination
+            rows.append(min(ratio[:combine]))
+        return np.array(rows) < OVERFIT_RATIO
+
+
+def backtest_origins(length, history, steps, samples_per_wave):
+    """Origins from the middle of the usable history to its end, last one ``length``."""
+    first = history + 1 + max(MIN_TRAINING_WAVES * samples_per_wave,
+                              math.ceil((length - history - 1 - steps) / 2))
+    return length - samples_per_wave * np.arange((length - first) // samples_per_wave + 1)
+
+
+def select_per_wave(errors, origins, length, samples_per_wave, now, naive, incumbent, margin,
+                    ill_posed):
+    """
+    Choose per wave and variable the incumbent unless another wins by the margin.
+
+    Parameters
+    ----------
+    errors : ndarray, shape (M, J, H, n)
+        Backtest errors of every row (candidates, the naive forecast, the combination)
+        from the origins ``origins`` (descending), ``H = now samples_per_wave``.
+    origins : ndarray of int, shape (J,)
+        The backtest origins.
+    length : int
+        Samples in the history.
+    samples_per_wave, now : int
+        The grid and the horizon in waves.
+    naive, incumbent : int
+        Rows of the naive forecast and of the incumbent.
+    margin : float
+        Newey-West standard errors by which another row must beat the incumbent.
+    ill_posed : ndarray of bool, shape (M,)
+        Rows that must also beat the naive forecast in plain mean square error.
+
+    Returns
+    -------
+    selected : ndarray of int, shape (now, n)
+        The chosen row per wave and variable.
+    backtest_error, standard_error : ndarray, shape (M, now, n)
+        Geometric-mean backtest error relative to the naive forecast, and the Newey-West
+        standard error of each row's log loss minus the incumbent's.
+
+    """
+    spw, count = samples_per_wave, errors.shape[0]
+    squares = errors ** 2
+    squares = squares.reshape(count, squares.shape[1], now, spw, -1).sum(axis=3)
+    n = squares.shape[-1]
+    backtest_error = np.zeros((count, now, n))
+    standard_error = np.zeros((count, now, n))
+    selected = np.zeros((now, n), dtype=int)
+    for wave in range(now):
+        inside = origins + (wave + 1) * spw <= length                     # whole wave seen
+        per_origin = squares[:, inside, wave]                             # (M, J', n)
+        # log mean square error per origin: a geometric mean, robust to the few
+        # origins where a model runs away (the study scores medians)
+        loss = np.log(np.maximum(per_origin, np.finfo(float).tiny))
+        loss = loss - loss[naive].mean(axis=0)                            # naive: 0
+        mean = loss.mean(axis=1)                                          # (M, n)
+        # origins (one wave apart) whose waves share targets or dynamics: up to wave + 1 apart
+        error = np.sqrt(newey_west_variance(np.swapaxes(loss - loss[incumbent], 1, 2),
+                                            wave + 1))
+        better = mean + np.where(error > 0, margin * error, 0.0) < mean[incumbent]
+        better[incumbent] = True
+        chosen = np.argmin(np.where(better, mean, np.inf), axis=0)
+        # an ill-posed model (fewer than OVERFIT_RATIO training rows per regressor) must
+        # also beat the naive forecast in plain mean square error: the log loss discounts
+        # the runaway origins that such a fit makes common
+        plain = per_origin.mean(axis=1)                                   # (M, n)
+        runaway = (plain[chosen, np.arange(n)] > plain[naive]) & ill_posed[chosen]
+        selected[wave] = np.where(runaway, naive, chosen)
+        backtest_error[:, wave] = np.exp(mean)
+        standard_error[:, wave] = error
+    return selected, backtest_error, standard_error
+
+
+def combination_weights(members, truth, valid, samples_per_wave):
+    """
+    Inverse-MSE combination weights (Bates & Granger 1969), (k, H, n), summing to 1.
+
+    ``members`` (k, J, H, n) are the members' forecasts from every origin (the first one is
+    not scored), ``truth`` and ``valid`` (J-1, H, n / 1) the backtest truth. Weights per lead
+    and variable, proportional to the inverse backtest mean square error pooled over
+    :data:`COMBINE_POOL_LEADS` leads on either side (smooth in the lead, so the combined
+    forecast has no jump at a wave boundary).
+    """
+    radius = COMBINE_POOL_LEADS * samples_per_wave // 32
+    error = valid * (truth - members[:, 1:])                             # (k, J-1, H, n)
+    square = pooled(np.sum(error ** 2, axis=1), radius)                  # (k, H, n)
+    weights = 1.0 / np.maximum(square, np.finfo(float).tiny)
+    return weights / weights.sum(axis=0)
