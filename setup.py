@@ -11,7 +11,7 @@ setup(
     name=PACKAGE,
     version='0.1.0',
     packages=find_packages(exclude=['test', 'test.*']),
-    package_data={PACKAGE: ['simulation/data/*.json']},
+    package_data={PACKAGE: ['simulation/data/*.json', 'display/assets/*']},
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
         ('share/' + PACKAGE, ['package.xml']),
@@ -36,6 +36,7 @@ setup(
             'replay = ship_dmd_forecast.ros.replay:main',
             'record = ship_dmd_forecast.ros.record:main',
             'roll_monitor = ship_dmd_forecast.ros.roll_monitor:main',
+            'bridge_display = ship_dmd_forecast.ros.bridge_display:main',
             'evaluate = ship_dmd_forecast.evaluation.cli:main',
             'make_bags = ship_dmd_forecast.bagio.make_bags:main',
             'reindex = ship_dmd_forecast.bagio.reindex:main',
