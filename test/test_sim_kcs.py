@@ -19,6 +19,7 @@ import numpy as np
 import pytest
 from ship_dmd_forecast.simulation import kcs
 from ship_dmd_forecast.simulation import kcs_coefficients as kc
+from ship_dmd_forecast.simulation import kcs_model
 from ship_dmd_forecast.simulation.record import ShipRecord
 from ship_dmd_forecast.simulation.waves import G_STANDARD, RegularWave
 
@@ -410,8 +411,8 @@ def test_surge_froude_krylov_force_long_wave_limit():
     # lambda = 20 L: kappa L = 0.31, so the sectional-area sum is within 1 % of the volume and
     # X -> -int dp/dx dV = -rho g D_v V d(eta)/dx (p = rho g eta e^{kz} at the hull).
     wave = RegularWave.from_length(0.02, 20.0 * kcs.L, math.radians(150.0), phase_rad=0.3)
-    model = kcs._Model(kcs.self_propulsion_rps(), wave)
-    x, dx, b, _ = kcs._hull_shape()
+    model = kcs_model.Model(kcs.self_propulsion_rps(), wave)
+    x, dx, b, _ = kcs_model.hull_shape()
     draught = kcs.VOLUME / float(np.sum(b * dx))
     depth = (1.0 - math.exp(-wave.k * draught)) / (wave.k * draught)
     for t, xe, ye, yaw in ((0.0, 0.0, 0.0, 0.0), (1.3, 2.0, -1.0, 0.7), (4.1, -3.0, 5.0, 2.5)):
@@ -427,8 +428,8 @@ def test_multi_component_path_equals_single_component_path():
     from ship_dmd_forecast.simulation.waves import IrregularWave
     regular = RegularWave.from_length(0.045, kcs.L, math.pi, phase_rad=1.1)
     pair = IrregularWave([regular.amplitude, 0.0], [regular.omega, 3.0], [1.1, 0.0], math.pi)
-    one = kcs._Model(10.7, regular)
-    two = kcs._Model(10.7, pair)
+    one = kcs_model.Model(10.7, regular)
+    two = kcs_model.Model(10.7, pair)
     assert not one.multi and two.multi
     rng = np.random.default_rng(4)
     for _ in range(20):
