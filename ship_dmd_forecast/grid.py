@@ -16,20 +16,12 @@ nanoseconds, ``dt = T_e / samples_per_wave``). Each topic's messages are joined 
 header-stamp time, and row ``k`` holds, per ``sampling``:
 
 - ``'mean'`` (the default): the mean of that line over the grid step centred on ``t_k``,
-  ``[t_k - dt/2, t_k + dt/2]`` (the integral of the linear interpolant over the step,
-  divided by ``dt``). Reason: the inputs are sampled faster than the grid (5415M odometry
-  20 Hz against a 0.51 s step, KCS 100 Hz against 0.041 s), and a point interpolation
-  uses two messages per step and discards the others; the mean uses every message, so
-  white sensor noise falls by about the square root of the messages per step (3x for
-  5415M), while a wave component at the encounter frequency is scaled by
-  ``sinc(pi / samples_per_wave)``, 0.998 at 32 samples per wave, and the grid stays
-  centred on ``t_k`` (no lag). Measured with ``bench/bench_auto.py`` (40 windows, seeds
-  12 and 13; seed 11 with 30), auto's median NRMSE on the noisy 5415M bag at NOW = 1:
-  0.370 -> 0.353, 0.398 -> 0.374, 0.425 -> 0.404; NOW = 2: 0.585 -> 0.554, 0.600 -> 0.592,
-  0.599 -> 0.563; NOW = 4: 0.806 -> 0.820, 0.878 -> 0.865, 0.841 -> 0.866 (mixed); the
-  clean bag within 0.01 everywhere. Row ``k`` is made once every required topic has a
-  message at or after ``t_k + dt/2``, half a step later than a point sample; ``t_0`` is
-  the latest first stamp over the required topics plus half a step.
+  ``[t_k - dt/2, t_k + dt/2]``, so every message counts: white sensor noise falls by about
+  the square root of the messages per step (3x for 5415M) while the encounter wave is
+  scaled by 0.998 at 32 samples per wave (docs/decisions/grid-means.md has the reason and
+  the measurements). Row ``k`` is made once every required topic has a message at or after
+  ``t_k + dt/2``; ``t_0`` is the latest first stamp over the required topics plus half a
+  step.
 - ``'interpolate'``: the line's value at ``t_k``, i.e. the linear interpolation between
   the two messages bracketing ``t_k``; row ``k`` is made once every topic has a message at
   or after ``t_k``, and ``t_0`` is the latest first stamp.
@@ -60,8 +52,7 @@ period of one variable), the caller
 calls :meth:`GridResampler.set_dt` when the smoothed estimate has moved by more than its
 tolerance; the rows already in the buffer are then linearly re-interpolated onto the new
 step, anchored at the newest row, so forecasting continues through a KCS turn without a
-new warm-up (the re-interpolated rows carry a second linear interpolation, whose amplitude
-error at 32 samples per wave is below (2 pi / 32)^2 / 8 = 0.5 %).
+new warm-up (amplitude error below 0.5 % at 32 samples per wave).
 
 """
 from collections import deque

@@ -10,59 +10,30 @@ the scores, baselines, cross-correlations and modal analysis into a
 :mod:`.modal`, :mod:`.results`, and the outputs :mod:`.summary`, :mod:`.table` and
 :mod:`.figures`.
 
-Design of the study, as implemented here:
+Design of the study (the full record: docs/decisions/study-design.md):
 
-* **Windows.** From each series ``--samples`` forecast origins ``t0`` are drawn without
-  replacement with ``numpy.random.default_rng(seed)``, uniformly among the grid indices that
-  leave room for the longest past any method needs and the longest future (``32 max(NOW)``
-  samples). The longest past is that of the long-history methods (:mod:`.methods`): ``W =
-  64`` waves (``--history-waves``) plus the largest lag history of the baselines and
-  ``auto`` (32 samples by default), which also exceeds the longest ADMD window (``32
-  max(NIW)`` samples plus the largest augmentation history). A series too short for ``W``
-  waves and ``--samples`` origins gets the longest whole number of waves that fits
-  (:func:`.methods.history_waves`, recorded per series). Every method and setup uses the
-  same origins, so all are compared on identical windows (paired samples), and the origins
-  do not depend on ``--methods``. A window of setup (NIW, NDE, NTS) is the ``32 NIW + p``
-  grid samples before ``t0`` (``p = history_length(NDE, NTS)``); a window of a
-  long-history method is the ``32 W`` samples plus its lag history before ``t0``; the
-  truth is the ``32 NOW`` samples from ``t0`` on. *This past is longer than the one the
-  study used before the long-history methods were added (ADMD windows only), so for the
-  same seed the drawn origins, and every score, differ from earlier runs.*
-* **One fit serves all NOW.** For every (window, NIW, NDE, NTS) the model is fitted once
-  and forecasts ``32 max(NOW)`` steps; each NOW scores the first ``32 NOW`` of them.
-* **Metrics** (:func:`ship_dmd_forecast.metrics.all_metrics`) are computed per window and
-  per variable on *standardised* variables, as in the paper: every variable is centred and
-  scaled with the mean and standard deviation of its whole grid series (one transform per
-  bag, identical for all setups, so it cannot favour one). NRMSE, NAMMAE and R are
-  invariant to this affine map; AAM is not (it compares values, not deviations) and is
-  therefore only meaningful on the standardised variables. A window's score is the mean
-  over variables (the paper's averaged metrics); medians and quartiles are over windows.
-* **Baselines** on the same windows: persistence (last value held; stored with NIW = NDE =
-  NTS = 0) and the pure-delay (Hankel) DMD, ``ADMD(nde=0, nts=q)`` with ``q = 16`` shifts
-  by default (half an encounter wave, the longest delay of the paper's list, fixed before
-  looking at results rather than selected). Standard DMD is the cell NDE = NTS = 0. On the
-  ``W``-wave past: periodic persistence, per-channel AR, VAR (their documented defaults)
-  and the window mean (climatology); and the recommended ``auto`` forecaster with its 90 %
-  intervals (coverage and width per window, :data:`.results.INTERVAL_STATISTICS`). The
-  comparison of every method with the best baseline and persistence is
-  :mod:`.comparison`.
-* **Best setups** are reported two ways: in-sample, as the paper does (the setup with the
-  lowest median NRMSE on all windows), and held out, where the setup is chosen on the
-  even-numbered windows and scored on the odd-numbered ones, which removes the optimism
-  of picking the best of many setups on the data it is scored on. Claims about
-  improvements use the held-out numbers.
+* **Windows.** ``--samples`` forecast origins per series, drawn without replacement with
+  ``numpy.random.default_rng(seed)`` among the indices leaving room for the longest past any
+  method needs (``W = 64`` waves, ``--history-waves``, plus the largest lag history) and the
+  longest future; every method and setup uses the same origins (paired samples), which do
+  not depend on ``--methods``.
+* **One fit serves all NOW**: each model forecasts ``32 max(NOW)`` steps once.
+* **Metrics** per window and variable on variables standardised with their whole series'
+  mean and deviation (one transform per bag, as in the paper); a window's score is the mean
+  over variables, medians and quartiles are over windows.
+* **Baselines** on the same windows: persistence, the pure-delay DMD (16 shifts, fixed in
+  advance), standard DMD, and on the ``W``-wave past periodic persistence, per-channel AR,
+  VAR, climatology and ``auto`` with its 90 % intervals (:mod:`.comparison`).
+* **Best setups** in-sample (as the paper) and held out (chosen on even windows, scored on
+  odd ones); claims about improvements use the held-out numbers.
 * **Past/future cross-correlation** (figure 5): :func:`.design.max_cross_correlation`.
-* **Shared fits.** Setups that are the same model by the structural identity of the core
-  (ADMD(NDE, NTS) with shifts equals the pure-delay DMD with ``history_length`` lags on a
-  long enough window; NDE = 0 with NTS shifts *is* that pure-delay model) are fitted once
-  per window (:func:`.tasks.fit_key`, :func:`.tasks.plan_tasks`); the tests check that
-  this changes no score beyond rounding. In the default design this leaves 61 (n = 7) or
-  71 (n = 11) of the 100 fits per window, and removes the most expensive ones.
+* **Shared fits**: setups that are structurally the same model are fitted once per window
+  (:func:`.tasks.fit_key`), which changes no score beyond rounding.
 
 The work is split into tasks of one (bag, NIW, NDE, NTS, chunk of windows) or (bag,
-method, chunk of windows) each. A task
-depends only on its inputs, and chunks have a fixed size, so results do not depend on the
-number of workers or on the scheduler (in-process, process pool or Dask).
+method, chunk of windows) each. A task depends only on its inputs, and chunks have a fixed
+size, so results do not depend on the number of workers or on the scheduler (in-process,
+process pool or Dask).
 """
 import time
 

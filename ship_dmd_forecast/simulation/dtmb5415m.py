@@ -8,90 +8,42 @@ is the US Navy combatant 5415M with the SIMMAN 2014 particulars (Lpp 142 m, B 19
 T 6.15 m, volume 8424.4 m^3, CB 0.507, CM 0.821, GM 1.95 m, kxx 0.37 B, kzz 0.25 Lpp,
 twin spade rudders of 30.8 m^2 in total, rudder rate 9 deg/s), at Fr 0.33.
 
-Model
------
-* **Hull and loading** (:mod:`.hydrostatics`): a licence-clean parametric hull with Lame-curve
-  sections that meets Lpp, B, T, CB and CM; its waterline fullness is solved so that
-  KM = KB + BM = 9.50 m, i.e. GM 1.95 m (SIMMAN) at KG 7.55 m (the 5415 family's standard
-  loading). Displacement, KB, BM, KM, KG and GM are computed from the hull once and used
-  everywhere (stiffness, excitation, lever arms, damping), and stated in the metadata.
-* **Hydrodynamics** (:mod:`.bem`): a committed zero-speed linear BEM table computed with
-  capytaine on a panel mesh of the same hull: 6 x 6 added mass and radiation damping and
-  Froude-Krylov plus diffraction excitation per heading. Excitation is taken at each wave
-  component's absolute frequency and relative heading, radiation at its absolute encounter
-  frequency ``|w_e|`` (forward speed enters only through ``w_e``; see :mod:`.bem` for what
-  a forward-speed BEM would add).
-* **Heave and pitch** (linear, frequency domain): per wave component the coupled heave-pitch
-  equations ``[C - w_e^2 (M + A(|w_e|)) - i w_e B(|w_e|)] x = X(w, mu) a`` with the hull's
-  stiffness; the response is evaluated with the phase of each component at the ship's
-  actual position, so the record never comes from a mapping by ``w_e`` alone.
-* **Sway, roll and yaw** (coupled, time domain): the 3 x 3 rigid-body plus added-mass matrix
-  of (v, p, r) carries the coefficients of the slow and free motions: sway and yaw and their
-  coupling at the table's lowest frequency (0.05 rad/s, the manoeuvring limit), roll and its
-  couplings at the roll natural frequency (solved with ``A44(w_n)``), the roll radiation
-  damping ``B44(w_n)``. Their frequency dependence at every component's encounter frequency
-  enters as a per-component correction force ``-(s dA + dB) V_j`` (``s = -i w_e``) evaluated
-  on the component's linear response ``V_j`` of the linearised ship (manoeuvring damping,
-  autopilot, roll damping by stochastic linearisation of the quadratic term, e.g. Roberts &
-  Spanos 1990, *Random Vibration and Statistical Linearization*): exact for the linear system,
-  a first-order approximation once roll is nonlinear. Roll keeps its nonlinear restoring and
-  viscous damping on top: ``(Ixx + A44) p' + ... + B1 p + B2 p|p| + rho g V GZ(phi) = K`` with
-  the wall-sided ``GZ = sin(phi) (GM + BM/2 tan^2 phi)`` (e.g. Rawson & Tupper 2001, *Basic
-  Ship Theory*, 5th ed.), valid up to deck-edge immersion, so beyond about 25 deg it is a
-  documented approximation. Viscous damping follows Ikeda's component method as summarised by
-  Himeno (1981, Univ. Michigan NAME Report 239): the lift component at forward speed (linear)
-  and the bilge-keel normal-force component, whose drag coefficient
-  ``C_D = 22.5 b_BK / (pi r_b phi_a) + 2.4`` splits into a linear part (evaluated at the
-  roll response frequency 0.42 rad/s) and a quadratic part, applied to each of the two keels
-  (span 0.6 m, length 0.3 Lpp: GUESS); a linear residual for hull friction and eddies
-  (judgement, ``zeta = 0.02``, as before the BEM; the BEM wave damping adds about 5 %)
-  completes it. Heel
-  moments of the hull lateral force and of the rudder force couple roll to the manoeuvring.
-  ``linear=True`` replaces GZ by ``GM phi`` and the quadratic damping by its stochastic
-  linearisation: the linear-only run whose statistics must match the frequency-domain
-  prediction (``linear_prediction_std`` in the metadata).
-* **Sea**: long-crested, or short-crested with cos-2s spreading (``spreading_s``, see
-  :mod:`.waves`); every component has its own relative heading.
-* **Surge, sway, yaw manoeuvring**: linear damping derivatives ``Yv, Yr, Nv, Nr`` of Clarke,
-  Gedling & Hine (1983, Trans RINA 125:45-68) from the main particulars (lift forces at
-  speed, absent from the zero-speed BEM); added masses from the BEM table; resistance
-  ``R0 (u/U0)^2`` with ``R0`` from the ITTC-1957
-  friction line, form factor 1.1 and wave-resistance coefficient ``CW = 1.5e-3`` at Fr 0.33
-  (judgement) on the Denny-Mumford wetted surface ``1.7 L T + V/T`` (e.g. Molland,
-  Turnock & Hudson 2017, *Ship Resistance and Propulsion*); the propeller runs at
-  fixed revolutions, thrust balancing calm-water resistance at ``U0`` with
-  ``d ln(thrust) / d ln(u) = -1.5`` (judgement). First-order wave forces in surge, sway and
-  yaw are the BEM excitation of each component at the actual position.
-* **Rudder and autopilot**: rudder lift ``0.5 rho A_R u^2 C_La delta`` with Fujii's
-  formula ``C_La = 6.13 L_R / (L_R + 2.25)`` as used by Yasukawa & Yoshimura (2015, J Mar Sci
-  Technol 20:37-52) (aspect ratio ``L_R = 1.5``, judgement; inflow at the ship speed, the
-  propeller race is neglected) at ``x_R = -L/2``; a digital proportional-derivative
-  autopilot ``delta = -kp (psi - psi_c + kd r)`` at the output rate (kp 2, kd 3 s:
-  judgement, chosen for a small heading excursion without rudder saturation) drives the
-  rudder, limited to +-35 deg and 9 deg/s. Quadratic couplings (``m u r``, ``u^2 delta``,
-  roll-sway heel) produce a small mean yaw moment, so the PD autopilot settles with a steady
-  heading offset of about a degree and a mean rudder of one or two degrees.
+Model (each part in one line; the equations, sources and judgement inputs are in
+docs/decisions/dtmb5415m-model.md):
+
+* **Hull and loading** (:mod:`.hydrostatics`): a parametric Lame-section hull meeting Lpp,
+  B, T, CB, CM and GM 1.95 m at KG 7.55 m; its hydrostatics are used everywhere.
+* **Hydrodynamics** (:mod:`.bem`): a committed zero-speed capytaine BEM table (added mass,
+  radiation damping, excitation per heading), excitation at each component's absolute
+  frequency and relative heading, radiation at its encounter frequency ``|w_e|``.
+* **Heave and pitch**: coupled, linear, per component in the frequency domain, with each
+  component's phase at the ship's actual position.
+* **Sway, roll and yaw**: coupled in the time domain, with per-component corrections for the
+  frequency dependence of added mass and damping; roll keeps the wall-sided GZ (valid to
+  deck-edge immersion, about 25 deg) and Ikeda-Himeno viscous damping with bilge keels;
+  ``linear=True`` gives the linear run whose statistics match ``linear_prediction_std``.
+* **Sea**: long-crested, or short-crested with cos-2s spreading (``spreading_s``,
+  :mod:`.waves`).
+* **Manoeuvring**: Clarke, Gedling & Hine (1983) damping derivatives, ITTC-1957 resistance,
+  fixed-revolution propeller; first-order wave forces from the BEM at the actual position.
+* **Rudder and autopilot**: Fujii's rudder lift at ``x_R = -L/2``; a digital PD autopilot
+  (kp 2, kd 3 s) within +-35 deg and 9 deg/s, which settles with a heading offset of about a
+  degree and a mean rudder of one or two degrees.
 
 Frames and output
 -----------------
 Earth frame REP 103 (x along the commanded course, y to port, z up). ``heading_deg`` is the
-direction the waves travel to, measured counter-clockwise from the ship's course (0 =
-following, 180 = head seas), so 300 deg means waves 60 deg off the stern travelling towards
-starboard (coming from the port quarter); the paper does not state its sign, so the side is
-judgement. ``position`` is the displacement of the centre of gravity from a carriage that
-moves with the run's mean velocity made good (a least-squares straight line through the
-track), in carriage axes aligned with the commanded course, as a towing carriage following a
-free-running model would; surge and sway are then the motions about the mean track, with
-the slow wander that low-frequency wave forces and the autopilot cause, rather than the
-accumulated speed loss. Heave is positive up; ``w`` and ``q`` in ``body_velocity`` are the time
-derivatives of heave and pitch (small-angle approximation). The 5415M bag carries no
-propeller topic: ``thrust`` and ``torque`` are ``None``.
+direction the waves travel to, counter-clockwise from the ship's course (0 = following,
+180 = head seas; 300 deg: waves 60 deg off the stern coming from the port quarter, a side
+the paper does not state). ``position`` is the centre of gravity's displacement from a
+carriage moving with the run's mean velocity made good, in carriage axes along the commanded
+course, so surge and sway are motions about the mean track. Heave is positive up; ``w`` and
+``q`` in ``body_velocity`` are the time derivatives of heave and pitch (small angles). The
+5415M bag carries no propeller topic: ``thrust`` and ``torque`` are ``None``.
 
 Numerics: fixed-step classical Runge-Kutta at the output step (default 0.05 s, far below
-``T_e / 32 = 0.51 s``); wave forces are evaluated once per step at the ship's actual
-(predicted end-of-step) position and interpolated linearly inside the step; the rudder moves
-linearly over a step. Everything is deterministic from the seed.
-
+``T_e / 32 = 0.51 s``); wave forces once per step at the ship's predicted end-of-step
+position, interpolated linearly inside the step. Everything is deterministic from the seed.
 """
 import math
 
