@@ -3,51 +3,31 @@
 """
 The ``forecaster`` node: real-time ADMD forecasts of ship motions in waves.
 
-The node is a thin rclpy lifecycle shell over a ROS-free engine
-(:class:`ship_dmd_forecast.engine.ForecastEngine`): the grid resampler of
-:mod:`ship_dmd_forecast.grid` and :class:`ship_dmd_forecast.admd.ADMD`. Every input message
-goes to :meth:`ForecastEngine.push`, in arrival order; when a wave of grid rows is complete
-and the window is full, the engine refits and the node publishes the result. Its
-parameters are the contract of :mod:`ship_dmd_forecast.config`, declared with their
-descriptors and validated through it.
+A thin rclpy lifecycle shell over the ROS-free :class:`ship_dmd_forecast.engine.ForecastEngine`:
+every input message goes to :meth:`ForecastEngine.push` in arrival order; when a wave of
+grid rows is complete and the window is full, the engine refits and the node publishes the
+result. Its parameters are the contract of :mod:`ship_dmd_forecast.config`, declared with
+their descriptors and validated through it.
 
 Lifecycle (managed node, ``rclpy.lifecycle``)
 ---------------------------------------------
-- ``configure``: validate the parameters, build the engine and warm it up; create the
-  publishers.
-- ``activate``: subscribe to the inputs; forecasts and diagnostics are published.
-- ``deactivate``: unsubscribe and stop publishing; the engine and its buffer are kept (when
-  the inputs resume after more than ``max_gap_s``, the grid resets and says so).
-- ``cleanup``: drop the engine and the publishers (back to unconfigured); ``shutdown``
-  likewise, to finalized.
-
-With ``autostart`` (default true) the node configures and activates itself at start-up,
-so ``ros2 run ship_dmd_forecast forecaster`` forecasts at once; with ``autostart:=false``
-it waits for ``/forecaster/change_state``.
+``configure`` validates the parameters, builds the engine, warms it up and creates the
+publishers; ``activate`` subscribes and publishes; ``deactivate`` unsubscribes and stops
+publishing but keeps the engine and its buffer (inputs resuming after more than
+``max_gap_s`` reset the grid, and it says so); ``cleanup`` and ``shutdown`` drop both. With
+``autostart`` (default true) the node configures and activates itself at start-up;
+``autostart:=false`` waits for ``/forecaster/change_state``.
 
 Topics (the forecast contract)
 ------------------------------
-Subscribed (names are parameters; input QoS ``sensor_data`` by default):
-
-- ``/ship/odometry`` nav_msgs/Odometry, ``/ship/rudder`` sensor_msgs/JointState (joint
-  ``rudder``), ``/ship/propeller`` geometry_msgs/WrenchStamped; only the kinds the
-  configured variables need. Subscribed raw: the fields are read from the serialized
-  message (:func:`ship_dmd_forecast.messages.fields_from_cdr`), which costs a few
-  microseconds where rclpy's deserialization of an Odometry costs about 230; a message that
-  is not little-endian plain CDR is deserialized in full.
-- **Queued, then offered in one pass.** A message whose header stamp is below the engine's
-  bound for the next refit (:meth:`ForecastEngine.refit_bound_ns`: it cannot complete the
-  refit's grid row) is queued with its arrival time; the queue is offered to the engine, in
-  order, when it holds :data:`INPUT_BATCH` messages, when a message may complete the refit,
-  before every diagnostics report, before a parameter change and at deactivation. The
-  engine sees the same messages in the same order, so forecasts, counters and resets are
-  those of one push per message; rejections are counted and logged up to one batch later.
-  Reason: between messages the process sleeps and its caches go cold, so one message's
-  decoding and grid work cost several times what the same code costs in a loop; in a batch
-  they run hot. Measured on KCS at nominal rates (odometry 100 Hz, propeller 50 Hz, 4500
-  messages in 30 s), the main thread's CPU time with the callback cut down to decoding only,
-  less that with a callback that returns at once: 65 us per message, against 3 us per
-  message for the same decoding in a loop. ``make bench-node`` gives the node's CPU share.
+Subscribed (names are parameters; input QoS ``sensor_data`` by default), only the kinds the
+configured variables need: ``/ship/odometry`` nav_msgs/Odometry, ``/ship/rudder``
+sensor_msgs/JointState (joint ``rudder``), ``/ship/propeller`` geometry_msgs/WrenchStamped.
+They are subscribed raw (:func:`~ship_dmd_forecast.messages.fields_from_cdr` reads the
+fields from the CDR), and a message stamped below :meth:`ForecastEngine.refit_bound_ns` is
+queued and offered with the next ones (at :data:`INPUT_BATCH` messages, a message that may
+complete the refit, a diagnostics report, a parameter change or deactivation): the same
+results as one push per message, for less CPU (docs/decisions/node-input-queue.md).
 
 Published at every refit (reliable QoS by default):
 
@@ -63,27 +43,24 @@ Published at every refit (reliable QoS by default):
   [1/s], participation; dims ``mode`` and ``quantity``; sorted by frequency, conjugate
   pairs merged.
 - ``~/encounter_period`` std_msgs/Float64: the encounter period in use [s].
+- ``~/quiescence`` diagnostic_msgs/DiagnosticArray: the calm-window probabilities of the
+  ``quiescence_*`` limits, go / amber / no-go as the level (layout in docs/quiescence.md).
 
-Published every ``diagnostics_period_s`` (steady clock, while active): ``/diagnostics``
-diagnostic_msgs/DiagnosticArray with one status (OK / WARN / ERROR and the reasons) and
-key-value pairs: forecasts published, fit and refit-to-publish latency, buffer fill, input
-rates, T_e in use and estimated, rejection and reset counters, live skill
-``skill_nrmse_now_k``: the NRMSE of the last forecasts over their first k waves against
-what was then observed (the paper's NRMSE for NOW = k; mean of the last ``skill_window``).
-Latencies are medians and 99th percentiles over the last 1024 refits: ``fit_latency`` is
-ADMD fit + forecast, ``refit_to_publish`` runs from the start of the callback of the message
-that completed the wave to the return of the trajectory and forecast ``publish`` calls (the
-modal table is computed and published after that).
+Every ``diagnostics_period_s`` (steady clock, while active): ``/diagnostics``, one status
+(OK / WARN / ERROR, the reasons) with the pairs of :class:`ship_dmd_forecast.health.HealthReport`
+(``skill_nrmse_now_k``: the paper's NRMSE for NOW = k over the last ``skill_window``
+forecasts; latency medians and 99th percentiles over the last 1024 refits, ``fit_latency``
+of fit + forecast, ``refit_to_publish`` from the start of the callback of the message that
+completed the wave to the return of the trajectory and forecast ``publish`` calls; the modal
+table follows).
 
 Faults
 ------
-Rejected messages (NaN/inf, absurd values, duplicate or out-of-order stamps, malformed
-messages) and grid resets (jump back in time, gap longer than ``max_gap_s``, overflow) are
-counted in ``/diagnostics`` and logged once per kind, then at most every 30 s with a count;
-nothing built on a gap or holding a non-finite value is published; the node warms up again
-and resumes on its own. A silent input (no message for ``stale_timeout_s`` of wall time) is
-reported as stale.
-
+Rejected messages (NaN/inf, absurd values, duplicate or out-of-order stamps, malformed) and
+grid resets (jump back in time, gap over ``max_gap_s``, overflow) are counted in
+``/diagnostics`` and logged once per kind, then at most every 30 s; nothing built on a gap
+or holding a non-finite value is published; the node warms up again on its own. A silent
+input (none for ``stale_timeout_s`` of wall time) is reported as stale.
 """
 import array
 import sys
