@@ -47,12 +47,9 @@ Published at every refit (reliable QoS by default):
   ``quiescence_*`` limits, go / amber / no-go as the level (layout in docs/quiescence.md).
 
 Every ``diagnostics_period_s`` (steady clock, while active): ``/diagnostics``, one status
-(OK / WARN / ERROR, the reasons) with the pairs of :class:`ship_dmd_forecast.health.HealthReport`
-(``skill_nrmse_now_k``: the paper's NRMSE for NOW = k over the last ``skill_window``
-forecasts; latency medians and 99th percentiles over the last 1024 refits, ``fit_latency``
-of fit + forecast, ``refit_to_publish`` from the start of the callback of the message that
-completed the wave to the return of the trajectory and forecast ``publish`` calls; the modal
-table follows).
+(OK / WARN / ERROR, the reasons) with the pairs of :class:`ship_dmd_forecast.health.HealthReport`;
+``refit_to_publish`` runs from the start of the callback of the message that completed the
+wave to the return of the trajectory and forecast ``publish`` calls (the modal table follows).
 
 Faults
 ------
