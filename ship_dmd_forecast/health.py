@@ -33,10 +33,12 @@ class HealthReport:
     reasons : list of str
         Why the level is what it is (``['forecasting']`` when all is well).
     values : list of (str, str)
-        Key-value pairs in publishing order: input rates [Hz], forecasts published, fit and
-        refit-to-publish latency [ms] (median, p99), buffer fill and rows, T_e in use and
-        estimated [s], grid step [s], failure, rejection and reset counters, live skill
-        ``skill_nrmse_now_k``.
+        Key-value pairs in publishing order: input rates [Hz], forecasts published, fit
+        (fit + forecast) and refit-to-publish latency [ms] (median and p99 over the last
+        :data:`LATENCY_WINDOW` refits), buffer fill and rows, T_e in use and estimated [s],
+        grid step [s], failure, rejection and reset counters, live skill
+        ``skill_nrmse_now_k`` (the paper's NRMSE for NOW = k over the last ``skill_window``
+        forecasts).
     buffer_fill : float
         Fraction of the DMD window held, 0..1.
     skill : ndarray
