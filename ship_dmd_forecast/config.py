@@ -275,7 +275,7 @@ PARAMETERS = (
        low=0, high=64, read_only=True),
     _p('selection_worker', str, 'process', '',
        'where method auto runs its full backtests: process (a worker process: no GIL '
-       'shared with the refit, see ship_dmd_forecast.engine) or thread',
+       'shared with the refit, see ship_dmd_forecast.selection_worker) or thread',
        choices=SELECTION_WORKERS, read_only=True),
     _p('autostart', bool, True, '',
        'configure and activate the lifecycle node at start-up (false: wait for '
