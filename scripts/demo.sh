@@ -2,21 +2,26 @@
 # Copyright 2026 ship_dmd_forecast contributors
 # SPDX-License-Identifier: Apache-2.0
 #
-# The README's demo: replay the 5415M bag (accelerated, with /clock) into the forecaster,
-# record its outputs to an MCAP bag, print a live summary and the roll monitor's view, then
-# draw one forecast against the realised motions. Run it through scripts/isolated.sh after
-# `make build` (`make demo` does both). Output: results/demo/.
+# The README's demo: replay 1500 s of the long 5415M bag (about 90 encounter waves, at 35x,
+# with /clock) into the forecaster, so that its last live scores are those of a full 64-wave
+# history; record its outputs to an MCAP bag, print a live summary, the live skill against
+# the live window-mean baseline and the roll monitor's view, then draw one forecast against
+# the realised motions. Run it through scripts/isolated.sh after `make build` (`make demo`
+# does both). Output: results/demo/.
 #
-#   DEMO_BAG (default bags/5415m_short), DEMO_RATE (default 25), DEMO_DURATION (bag seconds,
-#   default: the whole bag) override the defaults.
+#   DEMO_BAG (default bags/5415m_course_keeping), DEMO_RATE (default 35), DEMO_DURATION (bag
+#   seconds, default 1500; empty: the whole bag) override the defaults.
+#
+# A node more is one `start NAME COMMAND...` line below (its log: results/demo/NAME.log).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 if [ -z "${ROS_DOMAIN_ID:-}" ] || [ "${ROS_AUTOMATIC_DISCOVERY_RANGE:-}" != LOCALHOST ]; then
   echo "demo.sh: run it through scripts/isolated.sh (make demo)" >&2
   exit 2
 fi
-BAG=${DEMO_BAG:-bags/5415m_short}
-RATE=${DEMO_RATE:-25}
+BAG=${DEMO_BAG:-bags/5415m_course_keeping}
+RATE=${DEMO_RATE:-35}
+DURATION=${DEMO_DURATION-1500}
 OUT=results/demo
 PY=.venv/bin/python
 START=$(date +%s.%N)
@@ -34,25 +39,30 @@ stop_all() {
   for pid in "${PIDS[@]}"; do wait "$pid" 2>/dev/null || true; done
 }
 trap stop_all EXIT
+# start NAME EXE ARGS...: run an executable of the package in the background, log to OUT
+start() {
+  local name=$1 exe=$2; shift 2
+  "$BIN/$exe" "$@" >"$OUT/$name.log" 2>&1 &
+  PIDS+=($!)
+}
 
-echo "demo: replaying $BAG at ${RATE}x into the forecaster (params $PARAMS)"
-"$BIN/forecaster" --ros-args --params-file "$PARAMS" -p use_sim_time:=true \
-  -p input_qos:=reliable -p qos_depth:=1000 >"$OUT/forecaster.log" 2>&1 &
-PIDS+=($!)
+echo "demo: replaying ${DURATION:-all} s of $BAG at ${RATE}x into the forecaster (params $PARAMS)"
+start forecaster forecaster --ros-args --params-file "$PARAMS" -p use_sim_time:=true \
+  -p input_qos:=reliable -p qos_depth:=1000
+start roll_monitor roll_monitor --ros-args -p limit:=0.35
+# the recorder prints the live summary on the terminal
 "$BIN/record" "$OUT/outputs" --summary-period 4 --ros-args -p use_sim_time:=true &
-PIDS+=($!)
-"$BIN/roll_monitor" --ros-args -p limit:=0.35 >"$OUT/roll_monitor.log" 2>&1 &
 PIDS+=($!)
 
 REPLAY_ARGS=("$BAG" --rate "$RATE" --clock --wait-subscribers 20)
-if [ -n "${DEMO_DURATION:-}" ]; then REPLAY_ARGS+=(--duration "$DEMO_DURATION"); fi
+if [ -n "$DURATION" ]; then REPLAY_ARGS+=(--duration "$DURATION"); fi
 "$BIN/replay" "${REPLAY_ARGS[@]}"
 sleep 1.5
 stop_all
 trap - EXIT
 
 echo "demo: roll monitor, last forecasts:"
-grep 'predicted max\|probability' "$OUT/roll_monitor.log" | tail -n 4 | sed 's/^\[[^]]*\] \[[^]]*\] \[roll_monitor\]: /  /'
+grep 'predicted max' "$OUT/roll_monitor.log" | tail -n 3 | sed 's/^\[[^]]*\] \[[^]]*\] \[roll_monitor\]: /  /'
 if grep -q 'WARN\|ERROR' "$OUT/forecaster.log"; then
   echo "demo: forecaster warnings:"
   grep 'WARN\|ERROR' "$OUT/forecaster.log" | head -n 5 | sed 's/^/  /'

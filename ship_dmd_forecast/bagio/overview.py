@@ -153,7 +153,8 @@ def plot_spectra(data, path, noisy=None):
         ax.axvline(2 * np.pi / period, color='k', lw=0.6, ls='--')
         ax.set_title(name, fontsize=10)
         ax.set_xlabel('encounter frequency [rad/s]')
-        ax.set_ylabel('PSD [unit^2 s/rad]')
+        unit = name[name.index('[') + 1:-1]
+        ax.set_ylabel(f'PSD [{unit}^2 s/rad]')
         ax.grid(alpha=0.3)
     if noisy is not None:
         axes[0, 0].legend(fontsize=8)
@@ -183,10 +184,12 @@ def plot_trajectory(data, path):
                                    gridspec_kw={'width_ratios': (1, 1.3)})
     t = odometry.stamps_ns * 1e-9
     ax_u.plot(t, odometry.column('u'), lw=0.6, label='u [m/s]')
-    ax_u.plot(t, odometry.column('r'), lw=0.6, label='r [rad/s]')
+    ax_u.plot(t, odometry.column('r') * _DEG, lw=0.6, label='r [deg/s]')
     rudder = data['rudder']
-    ax_u.plot(rudder.stamps_ns * 1e-9, rudder.values[:, 0], lw=0.9, label='rudder [rad]')
+    ax_u.plot(rudder.stamps_ns * 1e-9, rudder.values[:, 0] * _DEG, lw=0.9,
+              label='rudder [deg]')
     ax_u.set_xlabel('simulated time [s]')
+    ax_u.set_ylabel('u [m/s], r [deg/s], rudder [deg]')
     ax_u.grid(alpha=0.3)
     ax_u.legend()
     ax_u.set_title('surge speed, yaw rate and rudder over the run')
@@ -275,7 +278,7 @@ def plot_strip_vs_bem(path, heading_deg=300.0, froude=0.33):
     k = w ** 2 / G_STANDARD
     fig, axes = plt.subplots(2, 2, figsize=(10, 6.5), sharex=True)
     panels = (
-        ('heave added mass / displacement mass', a_bem[:, 2, 2] / h['mass'],
+        ('heave added mass / displacement mass [-]', a_bem[:, 2, 2] / h['mass'],
          np.full_like(w, strip['a33'] / h['mass'])),
         ('heave RAO [m/m]', np.abs(bem_tf['heave']), np.abs(strip['heave'])),
         ('pitch RAO / wave slope [-]', np.abs(bem_tf['pitch']) / k,

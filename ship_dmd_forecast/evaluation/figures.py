@@ -73,7 +73,8 @@ def figure_dmd_medians(plt, bag, design, path):
                        for niw in design.niw]
             ax.plot(range(len(design.niw)), medians, marker='o', label=f'NOW = {now}')
         ax.set_xticks(range(len(design.niw)), [str(n) for n in design.niw])
-        ax.set_xlabel('NIW [waves]')
+        ax.set_xlabel('NIW [encounter waves]')
+        ax.set_ylabel(f"{metric.upper() if metric != 'r' else 'R'} [-]")
         ax.set_title(titles[metric], fontsize=10)
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=8)
@@ -100,8 +101,8 @@ def _boxes(plt, bag, design, now, levels, key_of, label_of, title, path):
         handles.append(parts['boxes'][0])
     ax.legend(handles, [label_of(level) for level in levels], fontsize=8, ncol=len(levels))
     ax.set_xticks(range(len(design.niw)), [str(n) for n in design.niw])
-    ax.set_xlabel('NIW [waves]')
-    ax.set_ylabel(f'NRMSE at NOW = {now}')
+    ax.set_xlabel('NIW [encounter waves]')
+    ax.set_ylabel(f'NRMSE at NOW = {now} [-]')
     ax.set_title(title, fontsize=10)
     ax.grid(alpha=0.3, axis='y')
     fig.tight_layout()
@@ -155,10 +156,10 @@ def figure_factorial(plt, bag, design, path):
             ax.set_yticks(range(len(design.nde)), [str(v) for v in design.nde], fontsize=7)
             ax.set_title(f'NIW {niw}, NOW {now}', fontsize=9)
             if i == rows - 1:
-                ax.set_xlabel('NTS')
+                ax.set_xlabel('NTS [time-shifted copies]')
             if j == 0:
-                ax.set_ylabel('NDE')
-    fig.colorbar(image, ax=axes, shrink=0.6, label='median NRMSE')
+                ax.set_ylabel('NDE [derivatives]')
+    fig.colorbar(image, ax=axes, shrink=0.6, label='median NRMSE [-]')
     fig.suptitle(f'{bag.series.label}: full factorial, median NRMSE (star: best per panel)')
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -218,12 +219,13 @@ def figure_example(plt, bag, design, setup, path, window=0):
                 label=f'ADMD ({nde}, {nts})')
         ax.axvline(0, color='grey', lw=0.6)
         ax.set_title(f'{name}: NRMSE DMD {dmd[i]:.2f}, ADMD {admd[i]:.2f}', fontsize=9)
+        ax.set_ylabel(f'{name} [standard deviations]', fontsize=8)
         ax.grid(alpha=0.3)
     for ax in axes.flat[len(names):]:
         ax.axis('off')
     axes.flat[0].legend(fontsize=7, ncol=2)
     for ax in axes[-1]:
-        ax.set_xlabel('t / T_e')
+        ax.set_xlabel('time from the origin [encounter periods]')
     fig.suptitle(f'{bag.series.label}: window {window} (origin t = '
                  f'{bag.series.time[bag.origins[window]]:.1f} s), NIW {niw}, NOW {now}, '
                  f'standardised variables; mean NRMSE DMD {dmd.mean():.2f}, '
@@ -255,8 +257,8 @@ def figure_xcorr(plt, bag, design, setup, path):
             ax.scatter(xcorr[keep, i], nrmse[keep], s=4, alpha=0.4, color=colour,
                        label=f'{label}, r = {rho:+.2f}')
         ax.set_title(name, fontsize=9)
-        ax.set_xlabel('max cross-correlation past/future')
-        ax.set_ylabel('NRMSE')
+        ax.set_xlabel('max cross-correlation past/future [-]')
+        ax.set_ylabel('NRMSE [-]')
         ax.legend(fontsize=7)
         ax.grid(alpha=0.3)
     for ax in axes.flat[len(names):]:
@@ -281,7 +283,8 @@ def figure_modes(plt, bag, paths):
                   label='growth rate Re omega [1/s]')
     left.axhline(2 * math.pi / bag.series.encounter_period, color='grey', ls=':',
                  label='mean encounter frequency')
-    left.set_xlabel('mode (sorted by frequency)')
+    left.set_xlabel('mode (sorted by frequency) [rank]')
+    left.set_ylabel('frequency [rad/s], growth rate [1/s]')
     left.set_title('complex frequencies: median and IQR', fontsize=10)
     left.legend(fontsize=8)
     left.grid(alpha=0.3)
@@ -293,7 +296,7 @@ def figure_modes(plt, bag, paths):
                        textcoords='offset points')
     right.set_yscale('log')
     right.set_xlabel('frequency [rad/s]')
-    right.set_ylabel('participation <q^2>')
+    right.set_ylabel('participation <q^2> [-]')
     right.set_title('modal participation versus frequency', fontsize=10)
     right.grid(alpha=0.3)
     fig.suptitle(f'{bag.series.label}: DMD (NDE {modal.nde}, NTS {modal.nts}) over '
@@ -311,9 +314,11 @@ def figure_modes(plt, bag, paths):
         ax.bar(range(len(names)), s[1, i], yerr=[s[1, i] - s[0, i], s[2, i] - s[1, i]],
                capsize=2, color='tab:blue')
         ax.set_ylim(0, 1)
-        ax.set_ylabel(f'{f[1, i]:.2f}\nrad/s', fontsize=7, rotation=0, labelpad=22)
+        ax.set_ylabel(f'{f[1, i]:.2f}\nrad/s\n|shape| [-]', fontsize=7, rotation=0,
+                      labelpad=22)
         ax.tick_params(labelsize=7)
     axes[-1, 0].set_xticks(range(len(names)), names, rotation=30, fontsize=8)
+    axes[-1, 0].set_xlabel('component [state variable]', fontsize=8)
     fig.suptitle(f'{bag.series.label}: |mode-shape components|\nmedian and IQR, modes '
                  'sorted by frequency (top: slowest)', fontsize=9)
     fig.tight_layout()
@@ -343,7 +348,7 @@ def figure_skill_horizon(plt, summary_bag, label, path):
                         color=line.get_color(), alpha=0.12 if heavy else 0.06)
     ax.set_xticks(nows, [str(now) for now in nows])
     ax.set_xlabel('NOW [encounter waves]')
-    ax.set_ylabel('NRMSE (median, IQR band)')
+    ax.set_ylabel('NRMSE [-] (median, IQR band)')
     held = 'held out' if summary_bag.get('skill_held_out') else 'in sample'
     ax.set_title(f'{label}: skill against horizon ({held})', fontsize=10)
     ax.grid(alpha=0.3)

@@ -16,11 +16,13 @@ readers of this package and ``replay`` read the bag as it is, and ``reindex OUT`
 summary so that any MCAP or rosbag2 reader opens it.
 
 With ``--summary-period S`` it prints one line every S seconds of wall time: forecasts
-received, live skill (NRMSE for NOW = 1, 2, ... waves), fit and refit-to-publish latency,
-T_e and status, taken from the forecaster's ``/diagnostics``.
+received, history held, live skill (NRMSE for NOW = 1, 2, ... waves) beside the live
+window-mean baseline's, fit and refit-to-publish latency, T_e and status, taken from the
+forecaster's ``/diagnostics``; at the end, a table of the live skill against the baseline
+(:func:`skill_report`).
 
-``record --plot PNG --source BAG <recorded>`` draws, without ROS, one recorded forecast
-against the motions realised in the source bag.
+``record --plot PNG --source BAG <recorded>`` draws, without ROS, the latest recorded forecast
+whose horizon the source bag covers against the motions realised there (angles in degrees).
 
 Usage::
 
@@ -46,6 +48,7 @@ from rosbags.typesys import get_typestore, Stores
 from ship_dmd_forecast.bagio.recovery import StreamingBagWriter
 from ship_dmd_forecast.executable import run_main, spin
 from ship_dmd_forecast.messages import NS
+from ship_dmd_forecast.plot_units import axis_label, display_unit
 from ship_dmd_forecast.ros.replay import message_class
 
 
@@ -66,6 +69,10 @@ def parse_args(argv):
     parser = argparse.ArgumentParser(prog='record',
                                      description=__doc__.strip().splitlines()[0])
     parser.add_argument('out', help='bag directory to write (or, with --plot, to read)')
+    parser.add_argument('--also', nargs=2, action='append', default=[],
+                        metavar=('TOPIC', 'TYPE'),
+                        help='also record TOPIC of message TYPE, e.g. /heave_compensator/'
+                             'command sensor_msgs/msg/JointState (repeatable)')
     parser.add_argument('--node', default='/forecaster',
                         help='fully qualified name of the forecaster (default /forecaster)')
     parser.add_argument('--duration', type=float, default=None, metavar='S',
@@ -89,20 +96,62 @@ def parse_args(argv):
     return args
 
 
+def _per_wave(values, prefix):
+    """Return the diagnostics values ``prefix_now_1``, ``prefix_now_2``, ... in order."""
+    keys = [k for k in values if k.startswith(f'{prefix}_now_')]
+    return [values[k] for k in sorted(keys, key=lambda k: int(k.rsplit('_', 1)[1]))]
+
+
 def summary_line(elapsed_s, forecasts, status):
     """Format one live-summary line from a DiagnosticStatus (or None)."""
     if status is None:
         return f'[{elapsed_s:6.1f} s] forecasts {forecasts} | waiting for /diagnostics'
     values = {kv.key: kv.value for kv in status.values}
-    skill = [values[k] for k in sorted((k for k in values if k.startswith('skill_nrmse_now_')),
-                                       key=lambda k: int(k.rsplit('_', 1)[1]))]
+    skill = _per_wave(values, 'skill_nrmse')
+    baseline = _per_wave(values, 'baseline_nrmse')
     level = {0: 'OK', 1: 'WARN', 2: 'ERROR'}.get(status.level[0], 'STALE')
-    return (f'[{elapsed_s:6.1f} s] forecasts {forecasts} | NRMSE NOW=1..{len(skill)} '
-            f"{' '.join(skill) or 'n/a'} | fit {values.get('fit_latency_ms_median', 'n/a')} ms"
+    history = 100.0 * float(values.get('buffer_fill', 'nan'))
+    return (f'[{elapsed_s:6.1f} s] forecasts {forecasts} | history {history:.0f} % | NRMSE '
+            f"NOW=1..{len(skill)} {' '.join(skill) or 'n/a'} (window mean "
+            f"{' '.join(baseline) or 'n/a'}) | fit {values.get('fit_latency_ms_median', 'n/a')} ms"
             f" (p99 {values.get('fit_latency_ms_p99', 'n/a')}) | refit->publish "
             f"{values.get('refit_to_publish_ms_median', 'n/a')} ms"
             f" (p99 {values.get('refit_to_publish_ms_p99', 'n/a')})"
             f" | T_e {values.get('encounter_period_s', 'n/a')} s | {level}: {status.message}")
+
+
+def skill_report(status):
+    """
+    Return the lines of a table: live skill against the live window-mean baseline.
+
+    Parameters
+    ----------
+    status : diagnostic_msgs.msg.DiagnosticStatus or None
+        The forecaster's last report (its ``skill_nrmse_now_k``, ``baseline_nrmse_now_k``
+        and ``coverage_now_k`` values).
+
+    Returns
+    -------
+    list of str
+        Empty when nothing has been scored yet.
+
+    """
+    values = {} if status is None else {kv.key: kv.value for kv in status.values}
+    skill, baseline = _per_wave(values, 'skill_nrmse'), _per_wave(values, 'baseline_nrmse')
+    coverage = _per_wave(values, 'coverage') or ['n/a'] * len(skill)
+    if not skill or values.get('skill_forecasts_scored', '0') == '0':
+        return []
+    history = 100.0 * float(values.get('buffer_fill', 'nan'))
+    lines = [f"live skill of the last forecasts ({values['skill_forecasts_scored']} scored, "
+             f'history {history:.0f} % full): NRMSE, lower is better',
+             '  NOW  forecaster  window mean  forecaster / window mean  band coverage']
+    for k, (ours, mean, inside) in enumerate(zip(skill, baseline, coverage), start=1):
+        try:
+            ratio = f'{float(ours) / float(mean):.2f}'
+        except (ValueError, ZeroDivisionError):
+            ratio = 'n/a'
+        lines.append(f'  {k:3d}  {ours:>10}  {mean:>11}  {ratio:>24}  {inside:>13}')
+    return lines
 
 
 class Recorder:
@@ -119,10 +168,12 @@ class Recorder:
         Fully qualified name of the forecaster node.
     flush_period_s : float
         Chunk and metadata flush period [s] (wall time).
+    also : dict of str to str, optional
+        More topics to record, with their message types.
 
     """
 
-    def __init__(self, node, path, forecaster, flush_period_s=1.0):
+    def __init__(self, node, path, forecaster, flush_period_s=1.0, also=None):
         """Open the bag writer and subscribe."""
         self.node = node
         typestore = get_typestore(Stores.ROS2_JAZZY)
@@ -133,6 +184,7 @@ class Recorder:
         topics = {f"{forecaster.rstrip('/')}/{name}": msgtype
                   for name, msgtype in OUTPUTS.items()}
         topics[DIAGNOSTICS[0]] = DIAGNOSTICS[1]
+        topics.update(also or {})
         self.counts = dict.fromkeys(topics, 0)
         self.trajectory_topic = f"{forecaster.rstrip('/')}/forecast/trajectory"
         self.status = None
@@ -194,7 +246,7 @@ def record(args, argv):
         return args.duration is not None and time.monotonic() - start >= args.duration
 
     try:
-        recorder = Recorder(node, path, args.node, args.flush_period)
+        recorder = Recorder(node, path, args.node, args.flush_period, dict(args.also))
         spin(executor, until=done, on_tick=tick)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
@@ -203,6 +255,8 @@ def record(args, argv):
             recorder.close()
             counts = ', '.join(f'{t} {c}' for t, c in recorder.counts.items())
             print(f'record: wrote {path} ({counts})', flush=True)
+            if args.summary_period > 0:
+                print('\n'.join(skill_report(recorder.status)), flush=True)
         node.destroy_node()
         rclpy.try_shutdown()
     return 0
@@ -287,14 +341,18 @@ def plot(args):
     if not forecasts:
         print(f'record: no forecast in {args.out}', file=sys.stderr)
         return 2
-    stamp, names, offsets, values = forecasts[len(forecasts) // 2]
     lowers, uppers = ({stamp_ns: band for stamp_ns, _, _, band in read_forecasts(args.out, suffix)}
                       for suffix in ('/forecast/lower', '/forecast/upper'))
+    _, names, offsets, _ = forecasts[-1]
     dt = offsets[0]
     period = read_encounter_period(args.out) or 32 * dt
     spw = int(round(period / dt))
     series = resample_bag(args.source, names, samples_per_wave=spw,
                           encounter_period_s=period, max_gap_s=4 * dt)
+    # the latest forecast of this layout whose horizon the source covers: the longest history
+    covered = [f for f in forecasts if f[1] == names and len(f[2]) == len(offsets)
+               and f[0] / NS + f[2][-1] <= series.time[-1]]
+    stamp, names, offsets, values = (covered or forecasts)[-1]
     t = series.time - stamp / NS
     past = (t > -4 * period) & (t <= 0)
     future = (t > 0) & (t <= offsets[-1] + 1e-9)
@@ -303,14 +361,18 @@ def plot(args):
     axes = np.atleast_1d(axes)
     for ax, name in zip(axes, show):
         j = names.index(name)
-        ax.plot(t[past] / period, series.values[past, j], 'k-', lw=1, label='observed')
-        ax.plot(t[future] / period, series.values[future, j], 'k--', lw=1, label='realised')
+        scale = display_unit(name)[0]       # angles in degrees
+        ax.plot(t[past] / period, scale * series.values[past, j], 'k-', lw=1,
+                label='observed')
+        ax.plot(t[future] / period, scale * series.values[future, j], 'k--', lw=1,
+                label='realised')
         if stamp in lowers and stamp in uppers:
-            ax.fill_between(offsets / period, lowers[stamp][:, j], uppers[stamp][:, j],
-                            color='tab:orange', alpha=0.25, lw=0, label='prediction band')
-        ax.plot(offsets / period, values[:, j], '-', color='tab:orange', lw=1.5,
+            ax.fill_between(offsets / period, scale * lowers[stamp][:, j],
+                            scale * uppers[stamp][:, j], color='tab:orange', alpha=0.25, lw=0,
+                            label='prediction band')
+        ax.plot(offsets / period, scale * values[:, j], '-', color='tab:orange', lw=1.5,
                 label='forecast')
-        ax.set_ylabel(name, fontsize=8)
+        ax.set_ylabel(axis_label(name), fontsize=8)
         ax.axvline(0.0, color='0.6', lw=0.8)
     axes[0].legend(loc='upper left', fontsize=7, ncol=3)
     axes[-1].set_xlabel('time from the last observed sample [encounter periods]')
