@@ -46,6 +46,10 @@ from .admd import ModalTable
 from .auto_calibration import (CALIBRATION_FRACTION, calibration_origins,
                                conformal_calibration, conformal_factor, newey_west_variance,
                                RECENCY_HALF_LIFE)
+from .auto_climatology import (BLEND_LEADS, CLIMATE_WAVES, climatological_forecast,
+                               climatological_half_width, largest_step, MAX_STEP_RATIO,
+                               MIN_ERROR_PATHS, no_skill_weight, scenario_paths, slew_limited,
+                               smooth_lead_weights)
 from .auto_damping import damped, free_growth, MAX_GROWTH, prefix_spread
 from .auto_selection import (backtest_origins, Candidate, CandidateModels, combination_weights,
                              COMBINE_POOL_LEADS, DEFAULT_CANDIDATES, DEFAULT_COMBINE,
@@ -157,6 +161,7 @@ class AutoForecaster:
         self._lags = self._models.lags
         self.history = self._models.history
         self.steps = self.now * self.samples_per_wave
+        self._climate_window = CLIMATE_WAVES * self.samples_per_wave
         # the naive forecast is len(candidates), the combination (if any) the one after
         self._incumbent = len(self.candidates) + 1 if self.combine else 0
         self.weights = None
@@ -169,6 +174,12 @@ class AutoForecaster:
         self.origins = None
         self.naive_last = None
         self.growth = None
+        self.error_paths = None
+        self.error_origins = None
+        self._alpha = None
+        self._lead_weights = None
+        self._climate_weight = None
+        self._climate_cache = {}
         self._state = None
 
     def __repr__(self):
@@ -212,6 +223,7 @@ class AutoForecaster:
 
         """
         x = self._validated(snapshots, dt)
+        self._climate_cache = {}
         length, n = x.shape
         spw, steps = self.samples_per_wave, self.steps
         origins = backtest_origins(length, self.history, steps, spw)
@@ -249,23 +261,69 @@ class AutoForecaster:
             damped_forecasts = np.concatenate(
                 [damped_forecasts, self._combination(damped_forecasts)[None]])
         backtests = rows[1:] - 1
-        anomaly = damped_forecasts[:, 1:] - anchors[None, rows[1:], None]
-        errors = self._with_naive(valid[backtests] * (truth[backtests] - alpha[:, None] * anomaly),
-                                  truth[None, backtests])
-        alpha = self._with_naive(alpha, np.zeros((1, steps, n)))
-        self.shrinkage = alpha[choice, lead, variable]
-        residuals = np.moveaxis(errors, 1, 0)[:, choice, lead, variable]      # (J', H, n)
+        used = origins[rows]
+        models = (anchors[None, rows, None]
+                  + alpha[:, None] * (damped_forecasts - anchors[None, rows, None]))
+        self._alpha = alpha
+        self.shrinkage = self._with_naive(alpha, np.zeros((1, steps, n)))[choice, lead, variable]
+        self._lead_weights = smooth_lead_weights(choice, len(self.candidates) + 1
+                                                 + bool(self.combine), BLEND_LEADS * spw // 32)
+        composed, climate = self._compose(x, used, models)
+        # the band of the composed models against climatology says where they have skill
+        valid = valid[backtests]
+        observed = truth[backtests] + valid * anchors[rows[1:], None]
+        scale, scores, cumulative = conformal_calibration(
+            valid * (observed - composed[1:]), valid, used[1:], spw, self.now)
+        factor = np.repeat(conformal_factor(scores, cumulative, self.level), spw, axis=0)
+        with np.errstate(invalid='ignore', divide='ignore'):
+            ratio = np.where(np.isinf(factor), np.inf, factor * scale) / self._climate_band(
+                x, self.level)
+        self._climate_weight = no_skill_weight(ratio, BLEND_LEADS * spw // 32)
+        final = self._finish(x, used, composed, climate)
+        residuals = valid * (observed - final[1:])                             # (J', H, n)
         self._scale, self._scores, self._cumulative = conformal_calibration(
-            residuals, valid[backtests], origins[rows[1:]], spw, self.now)
-        final = self._with_naive(damped_forecasts[:, 0], np.zeros((1, steps, n)))
-        final = final[choice, lead, variable]
+            residuals, valid, used[1:], spw, self.now)
+        self.error_paths = np.where(valid, residuals, np.nan)
+        self.error_origins = used[1:].copy()
         self.dt = float(dt)
         self.origins = origins[::-1].copy()
-        self._state = {'forecast': anchors[0] + self.shrinkage * (final - anchors[0]),
+        self._state = {'forecast': final[0],
                        'coefficients': [coefficient[0] for coefficient in coefficients],
                        'x': x}
         self.choice = tuple(self._describe(wave) for wave in range(self.now))
         return self
+
+    def _compose(self, x, origins, models):
+        """
+        Blend the rows' forecasts from ``origins`` by the per-lead weights of the choice.
+
+        ``models`` (C[+1], J, H, n) are the candidates' (damped, shrunk) forecasts and the
+        combination's; the naive row is the climatological forecast, anchored on the last
+        observation. Returns the composed forecasts and the climatological ones, (J, H, n).
+        """
+        climate = climatological_forecast(x, origins, self.steps, self.naive_last,
+                                          self._climate_window)
+        rows = self._with_naive(models, climate[None])
+        composed = np.zeros_like(climate)
+        for row, weight in enumerate(self._lead_weights):
+            if np.any(weight > 0):        # rows not in use may hold runaway forecasts
+                composed += np.where(weight > 0, weight * rows[row], 0.0)
+        return composed, climate
+
+    def _finish(self, x, origins, composed, climate):
+        """Blend toward climatology where the models lack skill and bound the steps."""
+        weight = self._climate_weight
+        blended = (1.0 - weight) * composed + weight * climate
+        cap = MAX_STEP_RATIO * largest_step(x, origins, self.samples_per_wave)
+        return slew_limited(blended, x[origins - 1], cap)
+
+    def _climate_band(self, x, level):
+        """Return the climatological half-width (H, n) of the history ``x`` at ``level``."""
+        # cached per level; fit and refit empty the cache, as they change the history
+        if level not in self._climate_cache:
+            self._climate_cache[level] = climatological_half_width(
+                x, self.steps, self.naive_last, level, self._climate_window)
+        return self._climate_cache[level]
 
     def _with_naive(self, models, naive):
         """Insert the naive row at index ``len(candidates)`` (before the combination)."""
@@ -314,12 +372,13 @@ class AutoForecaster:
         """
         state = self._fitted()
         x = self._validated(snapshots, dt)
+        self._climate_cache = {}
         n = x.shape[1]
         if n != state['x'].shape[1]:
             raise ValueError(f'refit got {n} variables, the last fit had '
                              f'{state["x"].shape[1]}')
         count = len(self.candidates)
-        final = np.zeros((count + 1 + bool(self.combine), self.steps, n))
+        final = np.zeros((count + bool(self.combine), self.steps, n))
         coefficients = list(state['coefficients'])
         chosen = self._used()
         for c, solution in self._models.refit(x, chosen).items():
@@ -334,10 +393,12 @@ class AutoForecaster:
         self.growth = growth[:, 0]
         final[:count] = damped_final[:, 0]
         if self.combine:
-            final[count + 1] = self._combination(final[:, None])[0]
-        final = final[self._lead_choice()]
+            final[count] = self._combination(final[:, None])[0]
+        models = (anchor + self._alpha * (final - anchor))[:, None]
+        last = np.array([x.shape[0]])
+        composed, climate = self._compose(x, last, models)
         self.dt = float(dt)
-        self._state = {'forecast': anchor + self.shrinkage * (final - anchor),
+        self._state = {'forecast': self._finish(x, last, composed, climate)[0],
                        'coefficients': coefficients, 'x': x}
         self.choice = tuple(self._describe(wave) for wave in range(self.now))
         return self
@@ -474,19 +535,111 @@ class AutoForecaster:
         Returns
         -------
         lo, hi : ndarray, shape (steps, n)
-            Bounds in the units of the snapshots; ``lo <= forecast <= hi``. Infinite where
-            the backtests are too few for ``level`` (``level (W + 1) > W`` for the total
-            weight ``W`` of a horizon wave's scores; unweighted, ``ceil((N + 1) level) > N``).
+            Bounds in the units of the snapshots, finite, ``lo <= forecast <= hi``. The
+            half-width is at most the climatological one of the history
+            (:meth:`climatological`), which it is where the backtests are too few for
+            ``level`` (``level (W + 1) > W`` for the total weight ``W`` of a horizon wave's
+            scores; unweighted, ``ceil((N + 1) level) > N``).
 
         """
         steps = self._check(steps)
         level = self.level if level is None else self._check_level(level)
         forecast = self._fitted()['forecast'][:steps]
+        half = self._half_width(steps, level)
+        return forecast - half, forecast + half
+
+    def _half_width(self, steps, level):
+        """Return the conformal half-width capped by the climatological one, (steps, n)."""
         factor = conformal_factor(self._scores, self._cumulative, level)
         factor = np.repeat(factor, self.samples_per_wave, axis=0)[:steps]
         with np.errstate(invalid='ignore'):          # inf * 0 (a constant channel): inf
             half = np.where(np.isinf(factor), np.inf, factor * self._scale[:steps])
-        return forecast - half, forecast + half
+        return np.minimum(half, self._climate_band(self._fitted()['x'], level)[:steps])
+
+    def climatological(self, steps, level=None):
+        """
+        Return where the band of :meth:`interval` is the climatological band.
+
+        Parameters
+        ----------
+        steps : int
+            Number of future samples, at most ``now * samples_per_wave``.
+        level : float, optional
+            Nominal coverage in (0, 1) (default: the constructor's ``level``).
+
+        Returns
+        -------
+        ndarray of bool, shape (steps, n)
+            True where the models' calibrated band would be at least as wide as the
+            history's climatological band (or is not calibrated), so the band is the latter.
+
+        """
+        steps = self._check(steps)
+        level = self.level if level is None else self._check_level(level)
+        band = self._climate_band(self._fitted()['x'], level)[:steps]
+        return self._half_width(steps, level) >= band
+
+    def sample_paths(self, steps, n, seed=None):
+        """
+        Draw joint forecast paths, calibrated over leads and variables.
+
+        Each path is the point forecast plus a Gaussian multiplier bootstrap of the
+        recency-weighted backtest error paths of the forecaster (all variables jointly, from
+        the calibration origins whose errors cover ``steps`` leads; the history's own
+        climatological error paths where fewer than 3 do), scaled per lead and variable so
+        that the pointwise 5-95 % quantiles are ``interval(steps, level=0.9)``
+        (``docs/decisions/auto.md#scenario-paths``).
+
+        Parameters
+        ----------
+        steps : int
+            Number of future samples, at most ``now * samples_per_wave``.
+        n : int
+            Number of paths, at least 1.
+        seed : None, int or numpy.random.Generator, optional
+            Random source; the same seed gives the same paths.
+
+        Returns
+        -------
+        ndarray, shape (n, steps, variables)
+            Paths in the units of the snapshots, finite.
+
+        Raises
+        ------
+        ValueError
+            Before a :meth:`fit`, or on a bad ``steps``, ``n`` or ``seed``.
+
+        """
+        steps = self._check(steps)
+        count = check_int('n', n, 1)
+        if isinstance(seed, (bool, float)):
+            raise ValueError(f'seed must be None, an int or a numpy Generator, got {seed!r}')
+        try:
+            rng = np.random.default_rng(seed)
+        except (TypeError, ValueError) as error:
+            raise ValueError(f'seed must be None, an int >= 0 or a numpy Generator, '
+                             f'got {seed!r}') from error
+        state = self._fitted()
+        errors, weights = self._error_library(steps)
+        return scenario_paths(state['forecast'][:steps], self._half_width(steps, 0.9), errors,
+                              weights, count, rng)
+
+    def _error_library(self, steps):
+        """Complete error paths over ``steps`` leads and their recency weights."""
+        complete = ~np.any(np.isnan(self.error_paths[:, :steps]), axis=(1, 2))
+        if np.count_nonzero(complete) >= MIN_ERROR_PATHS:
+            origins = self.error_origins[complete]
+            age = (origins.max() - origins) / self.samples_per_wave
+            return self.error_paths[complete, :steps], 0.5 ** (age / RECENCY_HALF_LIFE)
+        # too few: the errors of the climatological forecast over the history itself
+        x = self._fitted()['x']
+        stride = max(1, self.samples_per_wave // 4)
+        starts = np.arange(x.shape[0] - steps, MIN_TRAINING_WAVES * self.samples_per_wave,
+                           -stride)
+        truth = x[starts[:, None] + np.arange(steps)]
+        return (truth - climatological_forecast(x, starts, steps, self.naive_last,
+                                                self._climate_window),
+                np.ones(len(starts)))
 
     def modes(self, wave=1):
         """

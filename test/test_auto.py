@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from ship_dmd_forecast.auto import AutoForecaster, damped, free_growth, MAX_GROWTH
-from ship_dmd_forecast.auto_calibration import conformal_calibration
+from ship_dmd_forecast.auto_calibration import conformal_calibration, conformal_factor
 from ship_dmd_forecast.auto_selection import backtest_origins
 
 DT = 0.5
@@ -146,6 +146,7 @@ def test_refit_keeps_the_calibration_and_matches_fit():
     model = AutoForecaster(samples_per_wave=SPW, now=2).fit(x[:1200], DT)
     y = model.forecast(2 * SPW)
     lo, hi = model.interval(2 * SPW)
+    climatological = model.climatological(2 * SPW)
     selected, scale = model.selected.copy(), model._scale.copy()
     # on the same history the refit reproduces the fit's forecast and interval
     model.refit(x[:1200], DT)
@@ -159,9 +160,13 @@ def test_refit_keeps_the_calibration_and_matches_fit():
     moved = model.forecast(2 * SPW)
     assert not np.allclose(moved, y)
     new_lo, new_hi = model.interval(2 * SPW)
-    np.testing.assert_allclose(new_hi - moved, hi - y, rtol=1e-9, atol=1e-12)
+    # the calibrated half-width is kept wherever neither history's climatological band caps it
+    kept = ~climatological & ~model.climatological(2 * SPW)
+    assert kept.sum() >= SPW
+    np.testing.assert_allclose((new_hi - moved)[kept], (hi - y)[kept], rtol=1e-9, atol=1e-12)
     fresh = AutoForecaster(samples_per_wave=SPW, now=2).fit(x[SPW:1200 + SPW], DT)
-    if np.array_equal(fresh.selected, selected):
+    if (np.array_equal(fresh.selected, selected)
+            and np.array_equal(fresh._climate_weight, model._climate_weight)):
         np.testing.assert_allclose(moved, fresh.forecast(2 * SPW), rtol=1e-8, atol=1e-8)
     with pytest.raises(ValueError, match='variables'):
         model.refit(x[:1200, :1], DT)
@@ -214,6 +219,7 @@ def test_combination_weights_are_convex_and_smooth_in_the_lead():
                for coefficients, lags in zip(model._state['coefficients'][:2], model._lags)]
     combined = weights[0] * members[0] + weights[1] * members[1]
     used = np.repeat(model.selected == len(model.candidates) + 1, SPW, axis=0)
+    used &= model._climate_weight == 0              # where the models show skill
     assert used.any()
     np.testing.assert_allclose(model.forecast(2 * SPW)[used], combined[used], rtol=1e-9,
                                atol=1e-9)
@@ -311,11 +317,14 @@ def test_runaway_fit_is_damped_and_stays_bounded():
     expected = mean + rho ** np.arange(1, steps + 1) * (truth - mean)
     # within the fit's error of the growth rate (5 % over the horizon)
     tolerance = 0.08 * np.abs(expected - mean) + 0.05
-    assert np.all(np.abs(model.forecast(steps)[:, 0] - expected) <= tolerance)
+    # where the models keep their skill (the leads without climatological blending)
+    skill = model._climate_weight[:, 0] == 0
+    assert skill[:SPW].all()
+    assert np.all(np.abs(model.forecast(steps)[skill, 0] - expected[skill]) <= tolerance[skill])
     assert 'damped' in model.choice[-1]
     # the refit damps the same way
     model.refit(x, DT)
-    assert np.all(np.abs(model.forecast(steps)[:, 0] - expected) <= tolerance)
+    assert np.all(np.abs(model.forecast(steps)[skill, 0] - expected[skill]) <= tolerance[skill])
 
 
 def weighted_conformal_half_width(residuals, valid, origins, spw, now, level, half_life):
@@ -350,16 +359,14 @@ def test_weighted_conformal_calibration_against_direct_loops(monkeypatch, half_l
     import ship_dmd_forecast.auto_calibration as calibration
     monkeypatch.setattr(calibration, 'RECENCY_HALF_LIFE', half_life)
     spw, now, n, level = 4, 2, 2, 0.8
-    model = AutoForecaster(samples_per_wave=spw, now=now)
     length = 1000
     origins = length - spw * np.arange(1, 13)                # backtest origins, descending
     rng = np.random.default_rng(41)
     residuals = rng.standard_normal((12, now * spw, n)) * np.linspace(1, 3, 12)[:, None, None]
     valid = (origins[:, None] + np.arange(now * spw) < length)[..., None]   # as in fit
-    model._scale, model._scores, model._cumulative = conformal_calibration(
-        residuals, valid, origins, spw, now)
-    model._state = {'forecast': np.zeros((now * spw, n))}
-    lo, hi = model.interval(now * spw, level=level)
+    scale, scores, cumulative = conformal_calibration(residuals, valid, origins, spw, now)
+    hi = np.repeat(conformal_factor(scores, cumulative, level), spw, axis=0) * scale
+    lo = -hi
     expected = weighted_conformal_half_width(residuals, valid, origins, spw, now, level,
                                              half_life)
     np.testing.assert_allclose(hi, expected, rtol=1e-12)

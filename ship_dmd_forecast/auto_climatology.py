@@ -1,0 +1,200 @@
+# Copyright 2026 ship_dmd_forecast contributors
+# SPDX-License-Identifier: Apache-2.0
+"""
+Forecasts fit for a controller: climatology, smooth hand-overs and bounded steps.
+
+The helpers that make :class:`ship_dmd_forecast.auto.AutoForecaster` usable from the first
+forecast on (issue 22): the climatological reference forecast and band of a history
+(:func:`climatological_forecast`, :func:`climatological_half_width`), per-lead weights that
+blend hand-overs smoothly (:func:`smooth_lead_weights`, :func:`no_skill_weight`), the step
+bound (:func:`largest_step`, :func:`slew_limited`) and joint scenario paths
+(:func:`scenario_paths`). Reasons and measurements: ``docs/decisions/auto.md#short-history``.
+
+Key decisions (each measured there):
+
+* The climatology is that of the last :data:`CLIMATE_WAVES` waves of the history. The
+  climatological forecast of a stationary variable is their mean, anchored on the last
+  observation by their autocorrelation, ``mu + r(h) (x_T - mu)`` (the best linear forecast
+  from the last value alone); its band is the ``level`` quantile of ``|x - mu|``.
+* A drifting variable (a position: its naive forecast is the last value) has a random walk
+  with drift as its climatology, ``x_T + h d`` with ``d`` the history's mean increment, and
+  as band the ``level`` quantile of the history's ``h``-step increments about ``h d``.
+* Where the calibrated band of the models reaches :data:`NO_SKILL_RATIO` of the
+  climatological band, the models have no skill there and the forecast blends to the
+  climatological one, fully at the climatological band; the band never exceeds it.
+* Hand-overs between models at horizon-wave boundaries are blended over
+  :data:`BLEND_LEADS` leads on either side; a final slew limit keeps every forecast step
+  within :data:`MAX_STEP_RATIO` times the largest step of the last :data:`STEP_WAVES` waves.
+* Scenario paths are the point forecast plus a Gaussian multiplier bootstrap of the
+  recency-weighted backtest error paths (joint over leads and variables), scaled per lead so
+  their 5-95 % quantiles are the 90 % interval.
+"""
+import numpy as np
+
+#: Largest forecast step, in units of the largest step of the recent history.
+MAX_STEP_RATIO = 3.0
+#: Waves of history whose largest step bounds the forecast steps.
+STEP_WAVES = 8
+#: Leads on either side, in 32nds of a wave, over which a hand-over is blended.
+BLEND_LEADS = 8
+#: Band of the models over the climatological band above which the forecast blends toward
+#: the climatological one (fully at 1).
+NO_SKILL_RATIO = 0.75
+#: Waves of recent history that define the climatology (all of it if shorter): recent enough
+#: to follow a changing sea or a growing motion, long enough for a steady band.
+CLIMATE_WAVES = 16
+#: Fewest complete backtest error paths for :func:`scenario_paths` to use them; fewer: the
+#: history's own climatological error paths.
+MIN_ERROR_PATHS = 3
+#: The standard normal quantile of 0.95: a centred Gaussian's 5-95 % range is +-1.645 sd.
+NORMAL_95 = 1.6448536269514722
+
+
+def largest_step(x, origins, samples_per_wave):
+    """Largest ``|x[t+1] - x[t]|`` over the last STEP_WAVES waves before each origin, (J, n)."""
+    window = STEP_WAVES * samples_per_wave
+    steps = np.abs(np.diff(x, axis=0))
+    return np.stack([steps[max(0, o - 1 - window):o - 1].max(axis=0) for o in origins])
+
+
+def slew_limited(forecasts, last, cap):
+    """
+    Limit every step of ``forecasts`` (B, H, n), from ``last`` (B, n), to ``cap`` (B, n).
+
+    A slew-rate limiter: the limited forecast follows the forecast as fast as the cap allows
+    and coincides with it wherever no step of the forecast exceeds the cap.
+    """
+    if np.all(np.abs(np.diff(forecasts, axis=1, prepend=last[:, None])) <= cap[:, None]):
+        return forecasts
+    out = np.empty_like(forecasts)
+    previous = last
+    for lead in range(forecasts.shape[1]):
+        previous = previous + np.clip(forecasts[:, lead] - previous, -cap, cap)
+        out[:, lead] = previous
+    return out
+
+
+def smooth_lead_weights(choice, rows, radius):
+    """
+    Per-lead weights (rows, H, n) of a per-lead choice (H, n), averaged over ``radius`` leads.
+
+    The moving average of the one-hot choice on either side (edges held): convex, exactly
+    one-hot where the choice does not change within ``radius``, and linear across a change.
+    """
+    onehot = (np.arange(rows)[:, None, None] == choice[None]).astype(float)
+    padded = np.concatenate([np.repeat(onehot[:, :1], radius, axis=1), onehot,
+                             np.repeat(onehot[:, -1:], radius, axis=1)], axis=1)
+    cumulative = np.cumsum(padded, axis=1)
+    cumulative = np.concatenate([np.zeros_like(cumulative[:, :1]), cumulative], axis=1)
+    width = 2 * radius + 1
+    leads = choice.shape[0]
+    return (cumulative[:, width:width + leads] - cumulative[:, :leads]) / width
+
+
+def no_skill_weight(ratio, radius):
+    """
+    Weight (H, n) of the climatological forecast from the band ratio (H, n) of the models.
+
+    0 below :data:`NO_SKILL_RATIO`, 1 from 1 on (inf: no calibrated band, no skill shown),
+    linear between; non-decreasing in the lead (once without skill, always) and averaged
+    over the ``2 radius`` leads before each lead, so that it is smooth in the lead and never
+    above the unsmoothed weight (the models keep every lead where they have skill).
+    """
+    raw = np.clip((ratio - NO_SKILL_RATIO) / (1.0 - NO_SKILL_RATIO), 0.0, 1.0)
+    raw = np.where(np.isnan(ratio), 1.0, raw)
+    raw = np.maximum.accumulate(raw, axis=0)
+    width = 2 * radius + 1
+    padded = np.concatenate([np.repeat(raw[:1], width - 1, axis=0), raw])
+    cumulative = np.concatenate([np.zeros_like(raw[:1]), np.cumsum(padded, axis=0)])
+    return (cumulative[width:] - cumulative[:-width]) / width
+
+
+def _recent(x, origins, window):
+    """Return the last ``window`` samples before every origin (J, L, n), mask and counts."""
+    counts = np.minimum(origins, window)
+    index = (origins - counts)[:, None] + np.arange(int(counts.max()))
+    inside = np.arange(int(counts.max()))[None, :] < counts[:, None]
+    return (np.where(inside[..., None], x[np.minimum(index, x.shape[0] - 1)], 0.0),
+            inside[..., None], counts)
+
+
+def climatological_forecast(x, origins, steps, drifting, window):
+    """
+    Return the climatological forecast from every origin (the model knows ``x[:o]``).
+
+    The climatology is that of the last ``window`` samples before the origin. Stationary
+    variables: ``mu + r(h) (x[o-1] - mu)`` with their mean ``mu`` and (biased) sample
+    autocorrelation ``r``; drifting ones: ``x[o-1] + h d`` with their mean increment ``d``.
+    Both start at the last observation and are smooth in the lead; (J, H, n).
+    """
+    segments, inside, counts = _recent(x, origins, window)
+    last = x[origins - 1]
+    lead = np.arange(1, steps + 1)[None, :, None]
+    drift = (last - segments[:, 0]) / np.maximum(counts - 1, 1)[:, None]
+    walk = last[:, None] + lead * drift[:, None]
+    if np.all(drifting):
+        return walk
+    means = segments.sum(axis=1) / counts[:, None]
+    centred = np.where(inside, segments - means[:, None], 0.0)
+    size = 1 << int(np.ceil(np.log2(2 * segments.shape[1])))
+    spectrum = np.fft.rfft(centred, n=size, axis=1)
+    covariance = np.fft.irfft(np.abs(spectrum) ** 2, n=size, axis=1)[:, :steps + 1]
+    zero = covariance[:, :1]
+    correlation = np.clip(covariance[:, 1:] / np.where(zero > 0, zero, 1.0), -1.0, 1.0)
+    return np.where(drifting, walk, means[:, None] + correlation * (last - means)[:, None])
+
+
+def climatological_half_width(x, steps, drifting, level, window):
+    """
+    Half-width (H, n) of the climatological band of the last ``window`` samples of ``x``.
+
+    Stationary variables: the ``level`` quantile of ``|x - mean|`` (the same at every lead);
+    drifting ones: the ``level`` quantile of ``|x[t+h] - x[t] - h d|`` per lead ``h`` with
+    ``d`` the mean increment (as many increments as the window holds).
+    """
+    x = x[-window:]
+    half = np.broadcast_to(np.quantile(np.abs(x - x.mean(axis=0)), level, axis=0),
+                           (steps, x.shape[1])).copy()
+    length = x.shape[0]
+    drift = (x[-1] - x[0]) / max(length - 1, 1)
+    for v in np.flatnonzero(drifting):
+        for h in range(1, steps + 1):
+            shift = min(h, length - 1)
+            changes = x[shift:, v] - x[:length - shift, v]
+            half[h - 1, v] = np.quantile(np.abs(changes - shift * drift[v]), level)
+    return half
+
+
+def scenario_paths(forecast, half_width, errors, weights, count, rng):
+    """
+    Joint forecast paths: the forecast plus a Gaussian multiplier bootstrap of error paths.
+
+    Parameters
+    ----------
+    forecast, half_width : ndarray, shape (H, n)
+        The point forecast and the half-width of its 90 % band (finite).
+    errors : ndarray, shape (J, H, n)
+        Complete error paths (backtest residuals, or climatological error paths).
+    weights : ndarray, shape (J,)
+        Non-negative weights of the paths (recency).
+    count : int
+        Number of paths.
+    rng : numpy.random.Generator
+        The random source.
+
+    Returns
+    -------
+    ndarray, shape (count, H, n)
+        ``forecast + half_width / 1.645 * sum_j g_j sqrt(w_j / W) z_j`` with ``z_j`` the error
+        paths divided by their weighted root mean square per lead and variable and ``g``
+        independent standard normal multipliers: every path is a Gaussian process whose
+        covariance over leads and variables is the weighted second moment of the error
+        paths, and whose 5-95 % quantiles are the band.
+
+    """
+    share = weights / weights.sum()
+    rms = np.sqrt(np.einsum('j,jhn->hn', share, errors ** 2))
+    normalised = errors / np.where(rms > 0, rms, 1.0)
+    multipliers = rng.standard_normal((count, len(share))) * np.sqrt(share)
+    deviation = np.einsum('kj,jhn->khn', multipliers, normalised)
+    return forecast + deviation * (half_width / NORMAL_95)
