@@ -27,6 +27,7 @@
   <exec_depend>python3-mcap-pip</exec_depend>
   <exec_depend>python3-mcap-ros2-support-pip</exec_depend>
   <exec_depend>python3-rosbags-pip</exec_depend>
+  <exec_depend>python3-osqp-pip</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
 
   <test_depend>ament_index_python</test_depend>

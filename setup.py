@@ -18,7 +18,7 @@ setup(
         ('share/' + PACKAGE + '/config', glob('config/*.yaml')),
     ],
     install_requires=['setuptools', 'numpy', 'scipy', 'mcap', 'mcap-ros2-support', 'rosbags',
-                      'tqdm'],
+                      'osqp', 'tqdm'],
     extras_require={
         'test': ['pytest', 'pydmd', 'shipmmg==0.0.11'],
         'report': ['matplotlib'],
@@ -37,6 +37,7 @@ setup(
             'record = ship_dmd_forecast.ros.record:main',
             'roll_monitor = ship_dmd_forecast.ros.roll_monitor:main',
             'bridge_display = ship_dmd_forecast.ros.bridge_display:main',
+            'heave_compensator = ship_dmd_forecast.ros.heave_compensator:main',
             'evaluate = ship_dmd_forecast.evaluation.cli:main',
             'make_bags = ship_dmd_forecast.bagio.make_bags:main',
             'reindex = ship_dmd_forecast.bagio.reindex:main',

@@ -1,0 +1,196 @@
+# Copyright 2026 ship_dmd_forecast contributors
+# SPDX-License-Identifier: Apache-2.0
+"""Tests of ship_dmd_forecast.control: deck-point motion, the OSQP compensator, closed loop."""
+import numpy as np
+import pytest
+from scipy.optimize import lsq_linear
+from scipy.spatial.transform import Rotation
+from ship_dmd_forecast.control import HeaveCompensator, point_sensitivities, point_vertical_motion
+
+TIGHT = {'eps_abs': 1e-9, 'eps_rel': 1e-9, 'max_iter': 200000, 'polishing': True}
+
+
+def test_point_motion_matches_scipy_rotation():
+    rng = np.random.default_rng(1)
+    heave, roll, pitch, yaw = rng.normal(0, 1, 50), *rng.uniform(-1.2, 1.2, (3, 50))
+    point = (-57.2, 6.1)
+    rotation = Rotation.from_euler('ZYX', np.column_stack([yaw, pitch, roll]))  # intrinsic
+    expected = heave + rotation.apply([point[0], point[1], 0.0])[:, 2]
+    np.testing.assert_allclose(point_vertical_motion(heave, roll, pitch, point), expected,
+                               rtol=0, atol=1e-12)
+
+
+def test_point_motion_signs_and_broadcast():
+    # REP 103: positive pitch puts the bow (x > 0) down, positive roll lifts port (y > 0)
+    assert point_vertical_motion(0.0, 0.0, 0.1, (10.0, 0.0)) < 0.0
+    assert point_vertical_motion(0.0, 0.1, 0.0, (0.0, 5.0)) > 0.0
+    out = point_vertical_motion(np.zeros((3, 1)), np.zeros((1, 4)), 0.0, (1.0, 1.0))
+    assert out.shape == (3, 4)
+    with pytest.raises(ValueError):
+        point_vertical_motion(0.0, 0.0, 0.0, (1.0, np.nan))
+    with pytest.raises(ValueError):
+        point_vertical_motion(0.0, 0.0, 0.0, (1.0, 2.0, 3.0))
+
+
+def test_point_sensitivities_match_finite_differences():
+    rng = np.random.default_rng(2)
+    roll, pitch = rng.uniform(-0.5, 0.5, (2, 20))
+    point, step = (-40.0, 8.0), 1e-6
+    _, d_roll, d_pitch = point_sensitivities(roll, pitch, point)
+    z = point_vertical_motion
+    np.testing.assert_allclose(d_roll, (z(0, roll + step, pitch, point)
+                                        - z(0, roll - step, pitch, point)) / (2 * step),
+                               rtol=1e-6, atol=1e-6)
+    np.testing.assert_allclose(d_pitch, (z(0, roll, pitch + step, point)
+                                         - z(0, roll, pitch - step, point)) / (2 * step),
+                               rtol=1e-6, atol=1e-6)
+
+
+def _independent_plan(comp, preview, a_previous, bounds):
+    """Solve the compensator's documented cost by bounded least squares on the inputs."""
+    h = comp.dt * comp.node_steps
+    n = len(h)
+    # positions and velocities at the nodes as affine functions of the inputs a[0..n-1]
+    gamma_p, gamma_v = np.zeros((n, n)), np.zeros((n, n))
+    free_p, free_v = np.zeros(n), np.zeros(n)
+    for j in range(n):
+        p = v = 0.0
+        for k in range(n):
+            a = 1.0 if k == j else 0.0
+            p, v = p + h[k] * v + 0.5 * h[k] ** 2 * a, v + h[k] * a
+            gamma_p[k, j], gamma_v[k, j] = p, v
+    # free response with the initial state included in the same recursion
+    p, v = comp.position, comp.velocity_state
+    for k in range(n):
+        p, v = p + h[k] * v, v
+        free_p[k], free_v[k] = p, v
+    weight = np.sqrt(comp.node_steps.astype(float))
+    index = np.minimum(np.cumsum(comp.node_steps), comp.steps) - 1
+    scale = np.sqrt(comp.effort) * comp.stroke
+    difference = np.eye(n) - np.eye(n, k=-1)
+    rows = [weight[:, None] * gamma_p, scale / comp.acceleration * np.diag(weight),
+            scale / comp.acceleration * difference, scale / comp.velocity * weight[:, None]
+            * gamma_v]
+    rhs = [-weight * (preview[index] + free_p), np.zeros(n),
+           np.r_[scale / comp.acceleration * a_previous, np.zeros(n - 1)],
+           -scale / comp.velocity * weight * free_v]
+    return lsq_linear(np.vstack(rows), np.concatenate(rhs), bounds=bounds,
+                      tol=1e-12, lsmr_tol='auto').x
+
+
+@pytest.mark.parametrize('acceleration', [1e3, 0.3])
+def test_qp_matches_independent_least_squares(acceleration):
+    # stroke and velocity limits inactive; the acceleration limit inactive (closed form) or
+    # binding (bounded least squares)
+    comp = HeaveCompensator(0.1, 6.0, 50.0, 50.0, acceleration, effort=1e-6, fine_steps=10,
+                            max_nodes=30, solver_settings=TIGHT)
+    t = comp.leads_s
+    preview = 1.5 * np.sin(2 * np.pi * t / 7.0) + 0.3 * np.cos(2 * np.pi * t / 3.0)
+    for _ in range(3):     # a non-zero state and previous acceleration
+        comp.step(0.2, preview)
+    a_previous = comp.acceleration_state
+    plan = _independent_plan(comp, preview, a_previous, (-acceleration, acceleration))
+    expected_p = comp.position + comp.dt * comp.velocity_state + 0.5 * comp.dt ** 2 * plan[0]
+    position, _, accel = comp.step(0.2, preview)
+    assert accel == pytest.approx(plan[0], abs=1e-4 * max(1.0, abs(plan[0])))
+    assert position == pytest.approx(expected_p, abs=1e-6)
+    if acceleration < 1.0:
+        assert np.max(np.abs(plan)) == pytest.approx(acceleration)    # the limit binds
+
+
+def _check_limits(comp, commands):
+    commands = np.asarray(commands)
+    assert np.all(np.abs(commands[:, 0]) <= comp.stroke * (1 + 1e-12))
+    assert np.all(np.abs(commands[:, 1]) <= comp.velocity * (1 + 1e-12))
+    assert np.all(np.abs(commands[:, 2]) <= comp.acceleration * (1 + 1e-12))
+    # the commands are one trajectory of the actuator model
+    p, v, a = commands[:-1].T
+    np.testing.assert_allclose(commands[1:, 0], p + comp.dt * v + 0.5 * comp.dt ** 2
+                               * commands[1:, 2], atol=1e-9)
+    np.testing.assert_allclose(commands[1:, 1], v + comp.dt * commands[1:, 2], atol=1e-9)
+
+
+@pytest.mark.parametrize('settings', [None, {'max_iter': 3}])
+def test_limits_hold_under_random_and_adversarial_inputs(settings):
+    rng = np.random.default_rng(3)
+    comp = HeaveCompensator(0.1, 8.0, 0.7, 0.5, 0.8, latency_s=0.3, actuator_lag_s=0.4,
+                            solver_settings=settings)
+    n = comp.steps
+    commands = []
+    for k in range(400):
+        case = k % 4
+        if case == 0:          # huge random preview and band
+            preview = rng.normal(0, 100, n)
+            low = preview - rng.uniform(0, 50, n)
+            commands.append(comp.step(rng.normal(0, 30), preview, low, low + 100))
+        elif case == 1:        # bang-bang preview, flipping every step
+            commands.append(comp.step(1e3 * (-1) ** k, np.full(n, -1e4 * (-1) ** k)))
+        elif case == 2:        # a step far outside the stroke, no preview
+            commands.append(comp.step(50.0 * (-1) ** (k // 8)))
+        else:
+            commands.append(comp.step(rng.normal(0, 3), rng.normal(0, 3) * np.ones(n)))
+    _check_limits(comp, commands)
+    assert comp.counters['clipped'] == 0
+    if settings is not None:
+        assert comp.counters['solver_failures'] > 0
+
+
+def test_solver_failure_returns_braking_command_and_counts():
+    comp = HeaveCompensator(0.1, 4.0, 1.0, 1.0, 2.0, solver_settings={'max_iter': 1})
+    comp.reset(position=0.2, velocity=0.8)
+    commands = [comp.step(0.0, np.full(comp.steps, -5.0)) for _ in range(30)]
+    assert comp.counters['solver_failures'] == 30
+    _check_limits(comp, commands)
+    speeds = np.abs([c[1] for c in commands])
+    assert speeds[-1] < 1e-9 and np.all(np.diff(speeds) <= 1e-12)   # decelerates to rest
+
+
+def _closed_loop_rms(comp, z, preview):
+    residual = []
+    for k in range(len(z) - comp.steps - 1):
+        comp.step(z[k], z[k + 1:k + 1 + comp.steps] if preview else None)
+        residual.append(z[k + 1] + comp.actual_position)
+    return np.sqrt(np.mean(np.square(residual[100:])))
+
+
+def test_perfect_preview_beats_no_preview_on_a_sinusoid():
+    t = np.arange(0.0, 120.0, 0.1)
+    z = 0.8 * np.sin(2 * np.pi * t / 8.0)      # within stroke 1 m, 1 m/s, 1 m/s^2
+    make = {'dt': 0.1, 'horizon_s': 6.0, 'stroke': 1.0, 'velocity': 1.0, 'acceleration': 1.0,
+            'latency_s': 0.3, 'actuator_lag_s': 0.5}
+    perfect = _closed_loop_rms(HeaveCompensator(**make), z, True)
+    reactive = _closed_loop_rms(HeaveCompensator(**make), z, False)
+    assert perfect < 0.25 * reactive
+    assert perfect < 0.05 * np.std(z)
+
+
+def test_band_weights_blend_preview_toward_no_preview():
+    make = {'dt': 0.1, 'horizon_s': 3.0, 'stroke': 1.0, 'velocity': 1.0, 'acceleration': 1.0,
+            'motion_sd': 0.5, 'solver_settings': TIGHT}
+    preview = np.linspace(0.5, -0.5, 30)
+    narrow, wide, plain, none = (HeaveCompensator(**make) for _ in range(4))
+    assert narrow.step(0.1, preview, preview, preview) == pytest.approx(
+        plain.step(0.1, preview), abs=1e-6)
+    huge = np.full(30, 1e9)
+    assert wide.step(0.1, preview, preview - huge, preview + huge) == pytest.approx(
+        none.step(0.1), abs=1e-6)
+    width = np.full(30, 2 * 1.6448536269514722 * 0.5)      # the climatological width
+    np.testing.assert_allclose(narrow.band_weights(-width / 2, width / 2), 0.5)
+
+
+def test_bad_input_raises():
+    comp = HeaveCompensator(0.1, 2.0, 1.0, 1.0, 1.0)
+    good = np.zeros(comp.steps)
+    for args in [(np.nan,), (np.inf,), (0.0, np.zeros(comp.steps - 1)),
+                 (0.0, np.r_[good[:-1], np.nan]), (0.0, good, good), (0.0, None, good, good),
+                 (0.0, good, good + 1.0, good)]:
+        with pytest.raises(ValueError):
+            comp.step(*args)
+    make = {'dt': 0.1, 'horizon_s': 2.0, 'stroke': 1.0, 'velocity': 1.0, 'acceleration': 1.0}
+    for bad in [{'dt': 0.0}, {'stroke': -1.0}, {'velocity': np.nan}, {'horizon_s': 0.1},
+                {'latency_s': -0.1}, {'no_preview': 'linear'}, {'fine_steps': 0}]:
+        with pytest.raises(ValueError):
+            HeaveCompensator(**{**make, **bad})
+    with pytest.raises(ValueError):
+        comp.reset(position=2.0)
+    assert comp.counters['steps'] == 0
