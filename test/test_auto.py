@@ -192,7 +192,7 @@ def test_nested_candidates_share_one_factorisation_and_match_least_squares():
     from ship_dmd_forecast.baselines import VAR
     x = ar2(900, seed=27, channels=3)
     model = AutoForecaster(samples_per_wave=SPW, now=1)
-    assert model._models.hosts[0] == model._models.hosts[1] == 1          # lags 0..16 nest in 0..24 (x2)
+    assert model._models.hosts[0] == model._models.hosts[1] == 1    # lags 0..16 nest in 0..24
     model.fit(x, DT)
     for c, candidate in enumerate(model.candidates[:2]):
         # the final model trains on every pair after the auto model's lag history
