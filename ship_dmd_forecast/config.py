@@ -28,6 +28,7 @@ import re
 from typing import Optional, Tuple
 
 from ship_dmd_forecast.grid import SAMPLINGS
+from ship_dmd_forecast.quiescence import parse_limits, PRESETS
 from ship_dmd_forecast.variables import REGISTRY, resolve
 #: Grid steps per encounter wave: the paper's 32 samples per wave.
 SAMPLES_PER_WAVE = 32
@@ -123,6 +124,8 @@ class Parameter:
             return 'a name of the variable registry'
         if self.check == 'topic':
             return 'a ROS 2 topic name'
+        if self.check == 'limits':
+            return "'<quantity> abs|dev <threshold> [unit]' strings, one per quantity"
         return ''
 
     def reason(self, value):
@@ -175,6 +178,8 @@ def _reason(parameter, value):
             return f'must be a finite number > {low:g}, got {value}'
         elif not (math.isfinite(value) and value >= low):
             return f'must be a finite number >= {low:g}, got {value}'
+        elif high is not None and not value <= high:
+            return f'must be {parameter.constraints}, got {value}'
     if parameter.choices is not None and value not in parameter.choices:
         return f'must be one of {list(parameter.choices)}, got {value!r}'
     if parameter.check == 'variables':
@@ -187,6 +192,11 @@ def _reason(parameter, value):
             return f': unknown variable {value!r}; known: {sorted(REGISTRY)}'
     if parameter.check == 'topic' and (not _TOPIC_NAME.match(value) or '__' in value):
         return f': invalid topic name {value!r} (tokens of letters, digits and underscores)'
+    if parameter.check == 'limits' and len(value):
+        try:
+            parse_limits(list(value))
+        except ValueError as error:
+            return f': {error}'
     return None
 
 
@@ -253,6 +263,23 @@ PARAMETERS = (
        open_low=True),
     _p('skill_window', int, 10, 'forecasts', 'completed forecasts averaged in the live skill',
        low=1, high=1000, restarts='model'),
+    _p('quiescence_limits', tuple, PRESETS['stanag4154'], '',
+       'calm-window limits of ~/quiescence (docs/quiescence.md), e.g. "roll abs 2.5 deg" or '
+       '"heave dev 0.5 m" (deviation from the recent mean); default STANAG 4154 helicopter '
+       'deck limits; [] turns the assessment off', check='limits'),
+    _p('quiescence_deck_x', float, 0.0, 'm', 'deck point of the deck_* limits, forward of '
+       'the reference point', low=-1000.0, high=1000.0),
+    _p('quiescence_deck_y', float, 0.0, 'm', 'deck point of the deck_* limits, to port of '
+       'the reference point', low=-1000.0, high=1000.0),
+    _p('quiescence_t_op_s', float, 0.0, 's',
+       'minimum calm-window duration T_op; 0 = one encounter period', low=0.0),
+    _p('quiescence_confidence', float, 0.9, '',
+       'probability a start needs to count as a window (go / amber / no-go)', low=0.0,
+       high=1.0, open_low=True, open_high=True),
+    _p('quiescence_paths', int, 200, 'paths', 'joint scenario paths per assessment',
+       low=10, high=5000),
+    _p('quiescence_mean_waves', int, 8, 'encounter waves',
+       'history of the recent mean of dev limits', low=1, high=256),
     _p('odometry_topic', str, '/ship/odometry', '', 'nav_msgs/Odometry input',
        check='topic', restarts='inputs'),
     _p('rudder_topic', str, '/ship/rudder', '', 'sensor_msgs/JointState input',
@@ -286,12 +313,12 @@ PARAMETERS = (
 SCHEMA = {parameter.name: parameter for parameter in PARAMETERS}
 
 
-def defaults():
-    """Return a new dict of every parameter's default value."""
-    return {p.name: (list(p.default) if p.value_type is tuple else p.default) for p in PARAMETERS}
+def defaults(parameters=PARAMETERS):
+    """Return a new dict of every parameter's default value (of ``parameters``, a contract)."""
+    return {p.name: (list(p.default) if p.value_type is tuple else p.default) for p in parameters}
 
 
-def validate(config):
+def validate(config, schema=None):
     """
     Return the first reason why parameter values are invalid, or ``None``.
 
@@ -299,14 +326,17 @@ def validate(config):
     ----------
     config : dict
         Parameter name to value; names outside the contract are ignored.
+    schema : dict of str to Parameter, optional
+        The contract (default :data:`SCHEMA`, the forecaster's).
 
     Returns
     -------
     str or None
 
     """
+    schema = SCHEMA if schema is None else schema
     for name, value in config.items():
-        parameter = SCHEMA.get(name)
+        parameter = schema.get(name)
         if parameter is not None:
             reason = parameter.reason(value)
             if reason:

@@ -51,6 +51,7 @@ from ship_dmd_forecast.grid import GridResampler
 from ship_dmd_forecast.health import (counter_values, ERROR, fault_problems, fmt, HealthReport,
                                       InputLog, LatencyLog, OK, WARN)
 from ship_dmd_forecast.messages import NS
+from ship_dmd_forecast.quiescence import report as quiescence_report
 from ship_dmd_forecast.selection_worker import (finite_modes, PARENT_CHECK_S,
                                                 SelectionWorker)
 from ship_dmd_forecast.skill import ForecastSkill
@@ -430,6 +431,19 @@ class ForecastEngine:
             self.modes_failures += 1
             self.last_error = error
         return table
+
+    def quiescence(self):
+        """
+        Return the calm-window status of the last refit: ``(level, message, key_values)``.
+
+        :func:`ship_dmd_forecast.quiescence.report` on the window just fitted (``auto``'s
+        scenario paths; ``paper`` has none and reports ``unavailable``). Call it right after
+        a forecast, as the node does.
+        """
+        _, window = self.grid.ring.window()
+        model = self.model if self.config['method'] == 'auto' else None
+        return quiescence_report(model, window, self.names, self.grid.dt, self.steps,
+                                 self.config, self.encounter_period, seed=self.grid.rows)
 
     def _follow_estimate(self):
         estimate = self.grid.estimator.period

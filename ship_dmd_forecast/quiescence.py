@@ -36,6 +36,7 @@ from dataclasses import dataclass
 import math
 
 import numpy as np
+from ship_dmd_forecast.control import point_vertical_motion
 from ship_dmd_forecast.variables import REGISTRY
 
 #: Quantities derived from heave, roll and pitch at a deck point, with their units.
@@ -140,22 +141,12 @@ def parse_limits(texts):
     return limits
 
 
-def point_vertical_motion(heave, roll, pitch, point=(0.0, 0.0)):
-    """
-    Return the vertical motion [m] of a deck point ``(x, y)`` [m] (x forward, y to port).
-
-    ``heave - x sin(pitch) + y cos(pitch) sin(roll)``: REP 103 z-y-x Euler angles, so a
-    positive pitch puts the bow down and a positive roll the port side up.
-    """
-    x, y = point
-    return heave - x * np.sin(pitch) + y * np.cos(pitch) * np.sin(roll)
-
-
-def required_variables(limits):
-    """Return the state variables the limits need, in a stable order."""
+def required_variables(limits, names=()):
+    """Return the state variables the limits need (deck heave: ``heave``, else ``z``)."""
+    heave = 'heave' if 'heave' in names or 'z' not in names else 'z'
     needed = []
     for limit in limits:
-        wanted = (('heave', 'roll', 'pitch') if limit.quantity in DECK_QUANTITIES
+        wanted = ((heave, 'roll', 'pitch') if limit.quantity in DECK_QUANTITIES
                   else (limit.quantity,))
         needed += [name for name in wanted if name not in needed]
     return tuple(needed)
@@ -165,7 +156,8 @@ def _quantity(series, columns, limit, dt, point):
     """Return ``limit``'s quantity along ``series`` (..., T, variables), velocity from row 1."""
     if limit.quantity not in DECK_QUANTITIES:
         return series[..., columns[limit.quantity]]
-    vertical = point_vertical_motion(series[..., columns['heave']],
+    heave = columns['heave'] if 'heave' in columns else columns['z']
+    vertical = point_vertical_motion(series[..., heave],
                                      series[..., columns['roll']],
                                      series[..., columns['pitch']], point)
     if limit.quantity == 'deck_vertical':
@@ -202,7 +194,7 @@ def _checked(paths, names, dt, history, limits, mean_samples):
     dt = _positive(dt, 'dt')
     if not limits or not all(isinstance(limit, Limit) for limit in limits):
         raise ValueError('limits must be a non-empty sequence of Limit (see parse_limits)')
-    missing = [name for name in required_variables(limits) if name not in names]
+    missing = [name for name in required_variables(limits, names) if name not in names]
     if missing:
         raise ValueError(f'the limits need variables {missing}, not in {names}')
     if mean_samples is None:
@@ -467,3 +459,67 @@ def unavailable(reason, t_op_s, confidence, limits):
     """Return the ``~/quiescence`` key-values when no assessment can be made."""
     return [('state', 'unavailable'), ('reason', reason), ('t_op_s', f'{t_op_s:.3f}'),
             ('confidence', f'{confidence:.3f}'), ('limits', ';'.join(limits))]
+
+
+#: DiagnosticStatus levels of the states (OK, WARN, ERROR) and of ``unavailable`` (STALE).
+LEVELS = {'go': 0, 'amber': 1, 'no-go': 2, 'unavailable': 3}
+
+
+def report(forecaster, history, names, dt, steps, config, encounter_period_s, seed=None):
+    """
+    Return the ``~/quiescence`` status of one refit: ``(level, message, key_values)``.
+
+    Never raises on bad input: whatever prevents an assessment (method ``paper``, no limits,
+    a limit's variable not in the state, ``T_op`` beyond the horizon, paths that cannot be
+    drawn or are not finite) gives ``unavailable`` with the reason.
+
+    Parameters
+    ----------
+    forecaster : AutoForecaster or None
+        The fitted forecaster (None: method ``paper``, no scenario paths).
+    history : ndarray, shape (samples, variables)
+        The window it was fitted on.
+    names : sequence of str
+        Variable of each column.
+    dt : float
+        Grid step [s].
+    steps : int
+        Forecast horizon [grid steps].
+    config : dict
+        The ``quiescence_*`` parameters of :mod:`ship_dmd_forecast.config`.
+    encounter_period_s : float
+        T_e [s] (``quiescence_t_op_s`` 0 means one encounter period).
+    seed : int, optional
+        Seed of the scenario paths.
+
+    Returns
+    -------
+    level : int
+        :data:`LEVELS` of the state.
+    message : str
+        ``go``, ``amber``, ``no-go`` or ``unavailable: <reason>``.
+    key_values : list of (str, str)
+
+    """
+    texts = list(config['quiescence_limits'])
+    t_op_s = config['quiescence_t_op_s'] or encounter_period_s
+    confidence = config['quiescence_confidence']
+    try:
+        if forecaster is None:
+            raise ValueError('no scenario paths with method paper (use method auto)')
+        if not texts:
+            raise ValueError('no limits set (quiescence_limits)')
+        limits = parse_limits(texts)
+        missing = [name for name in required_variables(limits, names) if name not in names]
+        if missing:
+            raise ValueError(f'the limits need variables {missing}, not in the state')
+        paths = forecaster.sample_paths(steps, config['quiescence_paths'], seed=seed)
+        result = assess(paths, names, dt, history, limits, t_op_s, confidence,
+                        deck_point=(config['quiescence_deck_x'], config['quiescence_deck_y']),
+                        mean_samples=min(len(history), config['quiescence_mean_waves']
+                                         * config['samples_per_wave']))
+    except (ValueError, np.linalg.LinAlgError) as error:
+        return (LEVELS['unavailable'], f'unavailable: {error}',
+                unavailable(str(error), t_op_s, confidence, texts))
+    return (LEVELS[result.state], result.state,
+            key_values(result, t_op_s, confidence, texts, config['quiescence_paths']))

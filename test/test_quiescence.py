@@ -8,10 +8,10 @@ import pytest
 from scipy.spatial.transform import Rotation
 from scipy.special import erf
 from scipy.stats import norm
+from ship_dmd_forecast.control import point_vertical_motion
 from ship_dmd_forecast.messages import euler_to_quaternion
 from ship_dmd_forecast.quiescence import (assess, climatology, key_values, observed,
-                                          parse_limit, parse_limits, point_vertical_motion,
-                                          PRESETS, unavailable)
+                                          parse_limit, parse_limits, PRESETS, unavailable)
 
 DT = 0.5
 NAMES = ['heave', 'roll', 'pitch']
@@ -125,6 +125,7 @@ def test_deviation_from_the_recent_mean():
 
 
 def test_deck_point_matches_a_rotation_of_the_hull():
+    """The sign convention the deck limits rely on (REP 103 z-y-x, variables.py)."""
     roll, pitch, yaw = np.radians([3.0, -2.0, 7.0]), np.radians([1.5, 2.0, -1.0]), [0.4] * 3
     point = np.array([-40.0, 6.0, 0.0])
     rotated = Rotation.from_quat(euler_to_quaternion(roll, pitch, yaw)).apply(point)
@@ -215,3 +216,28 @@ def test_bad_input():
         parse_limits('roll abs 1 deg')
     with pytest.raises(ValueError):
         climatology(HISTORY, NAMES, DT, ROLL, DT, 0.1 * DT)
+
+
+def test_report_is_the_assessment_of_the_forecasters_paths():
+    from ship_dmd_forecast.auto import AutoForecaster
+    from ship_dmd_forecast.config import complete
+    from ship_dmd_forecast.quiescence import report
+    t = np.arange(400) * 0.25
+    history = np.stack([0.5 * np.sin(1.1 * t),
+                        0.03 * np.sin(1.1 * t + 1.0) + 0.01 * np.sin(0.4 * t),
+                        0.01 * np.sin(1.1 * t - 0.5)], axis=1)
+    names = ['z', 'roll', 'pitch']          # deck limits take heave from z when it is absent
+    forecaster = AutoForecaster(samples_per_wave=8, now=2).fit(history, 0.25)
+    config = complete({'quiescence_t_op_s': 1.0, 'quiescence_paths': 50, 'samples_per_wave': 8,
+                       'quiescence_mean_waves': 4, 'quiescence_deck_x': -20.0})
+    level, message, values = report(forecaster, history, names, 0.25, 16, config, 2.0, seed=3)
+    limits = parse_limits(config['quiescence_limits'])
+    q = assess(forecaster.sample_paths(16, 50, seed=3), names, 0.25, history, limits, 1.0,
+               0.9, deck_point=(-20.0, 0.0), mean_samples=32)
+    assert (level, message) == ({'go': 0, 'amber': 1, 'no-go': 2}[q.state], q.state)
+    assert dict(values) == dict(key_values(q, 1.0, 0.9, config['quiescence_limits'], 50))
+    level, message, values = report(None, history, names, 0.25, 16, config, 2.0)
+    assert level == 3 and message.startswith('unavailable: ') and 'paper' in message
+    level, message, _ = report(forecaster, history, names, 0.25, 16,
+                               {**config, 'quiescence_t_op_s': 0.0}, 8.0)   # T_op = T_e
+    assert level == 3 and 'horizon' in message

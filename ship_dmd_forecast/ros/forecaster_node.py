@@ -266,6 +266,8 @@ class ForecasterNode(LifecycleNode):
         self.pub_upper = self.create_lifecycle_publisher(JointTrajectory, '~/forecast/upper',
                                                          out_qos)
         self.pub_modes = self.create_lifecycle_publisher(Float64MultiArray, '~/modes', out_qos)
+        self.pub_quiescence = self.create_lifecycle_publisher(DiagnosticArray, '~/quiescence',
+                                                              out_qos)
         self.pub_period = self.create_lifecycle_publisher(Float64, '~/encounter_period',
                                                           out_qos)
         self.pub_diagnostics = self.create_lifecycle_publisher(DiagnosticArray, '/diagnostics',
@@ -317,7 +319,7 @@ class ForecasterNode(LifecycleNode):
             self.destroy_timer(self._timer)
             self._timer = None
         for name in ('pub_forecast', 'pub_trajectory', 'pub_lower', 'pub_upper', 'pub_modes',
-                     'pub_period', 'pub_diagnostics'):
+                     'pub_period', 'pub_diagnostics', 'pub_quiescence'):
             publisher = getattr(self, name, None)
             if publisher is not None and hasattr(publisher, 'handle'):
                 self.destroy_lifecycle_publisher(publisher)
@@ -450,6 +452,7 @@ class ForecasterNode(LifecycleNode):
         self.engine.record_latency(time.monotonic() - self._received, result.fit_s)
         self.pub_period.publish(Float64(data=float(
             result.dt * self.engine.config['samples_per_wave'])))
+        self.publish_quiescence(result)
 
     # -- outputs -------------------------------------------------------------------------
     def _trajectory_points(self, steps, dt):
@@ -502,6 +505,22 @@ class ForecasterNode(LifecycleNode):
         if result.lower is not None:
             self.pub_lower.publish(self._trajectory(result.lower, result.stamp_ns, result.dt))
             self.pub_upper.publish(self._trajectory(result.upper, result.stamp_ns, result.dt))
+
+    def publish_quiescence(self, result):
+        """Publish the calm-window status of ``result``'s refit on ``~/quiescence``."""
+        try:
+            level, message, values = self.engine.quiescence()
+            msg = DiagnosticArray()
+            msg.header.stamp = Time(sec=result.stamp_ns // NS, nanosec=result.stamp_ns % NS)
+            msg.status = [DiagnosticStatus(level=bytes([level]), name='quiescence',
+                                           message=message, hardware_id='',
+                                           values=[KeyValue(key=k, value=v)
+                                                   for k, v in values])]
+            self.pub_quiescence.publish(msg)
+        except Exception as error:  # the forecast is out; this must not stop the node
+            self.engine.internal_error()
+            self._events.warn('quiescence', f'quiescence failed: {type(error).__name__}: '
+                              f'{error}')
 
     def publish_modes(self, table):
         """Publish a ``(k, 3)`` modal table on ``~/modes``."""

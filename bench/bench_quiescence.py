@@ -1,0 +1,300 @@
+# Copyright 2026 ship_dmd_forecast contributors
+# SPDX-License-Identifier: Apache-2.0
+"""
+Skill of the calm-window probabilities on held-out windows of the bags and a fresh record.
+
+At origins every ``--spacing`` waves, an ``AutoForecaster`` (NOW 4, 32 samples per wave) is
+fitted on up to 64 waves of history (a full fit every 8 origins, ``refit`` between, as the
+node) and draws ``--paths`` joint scenario paths
+(``sample_paths``); :func:`ship_dmd_forecast.quiescence.assess` turns them into probabilities
+and the realised record says what happened. Events (limits ``dev`` = deviation from the mean
+of the last 8 waves; the threshold, fixed per record, is the record's median of the largest
+deviation over one wave, so the one-wave event happens about half the time; ``limit_level``):
+
+- ``roll 1 wave``, ``roll 2 waves``, ``heave 1 wave``: the motion stays within its limit
+  over the next 1 (2) encounter waves (an operation of T_op = 1 (2) waves started now
+  completes; ``p_complete[0]``);
+- ``roll window <= X``: a window of 1 wave starts within X = 1 and 2 waves (POD, FAR, CSI).
+
+Skill: Brier score, Brier skill score against the climatological frequency of the event in
+each origin's own history (:func:`ship_dmd_forecast.quiescence.climatology`), and against the
+same forecaster's marginal bands drawn independently per lead (named baseline: joint paths
+against no correlation between leads); reliability in 10 bins (the largest gap in a bin of at
+least 20 windows); POD / FAR / CSI at probability 0.5; operable time: an operation of T_op
+started when P >= confidence (0.9) against wait-and-see (start when the last T_op were calm),
+counted as successful and failed starts per hour of record.
+
+Held out: every bag except the development windows (5415m_course_keeping origins before
+wave 160, looked at while writing this), and a fresh 5415M record (another simulator seed,
+``--fresh-seed``). Usage: ``python bench/bench_quiescence.py [--bags NAME ...] [--paths 200]
+[--spacing 0.5] [--fresh-seed 7] [--fresh-duration 3600] [--figure docs/quiescence/x.png]``.
+"""
+import argparse
+import os
+import pathlib
+import sys
+import tempfile
+import time
+
+# One BLAS thread, as in the node: small matrices, and threads only contend on 2 cores.
+os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
+
+import numpy as np  # noqa: E402  (after the thread setting)
+
+from ship_dmd_forecast.auto import AutoForecaster  # noqa: E402, I100
+from ship_dmd_forecast.evaluation.cli import load_bag, read_config  # noqa: E402
+from ship_dmd_forecast.quiescence import (assess, climatology, observed,  # noqa: E402
+                                          parse_limits, window_length)
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+BAGS = ('5415m_course_keeping', '5415m_course_keeping_noisy', '5415m_short_crested',
+        '5415m_short', 'kcs_basin', 'kcs_irregular', 'kcs_short', 'kcs_turning_circle')
+SAMPLES_PER_WAVE = 32
+NOW = 4
+HISTORY_WAVES = 64
+MEAN_WAVES = 8
+#: A full fit (selection, calibration) every this many origins, a refit between: the node's
+#: schedule (``reselect_every`` 8 refits), and 8x less time.
+RESELECT_EVERY = 8
+#: Origins of 5415m_course_keeping before this wave were looked at during development.
+DEVELOPMENT_WAVES = 160
+CONFIDENCE = 0.9
+PROBABILITY_YES = 0.5
+BINS = 10
+MIN_BIN = 20
+Z90 = 1.6448536269514722        # standard normal quantile of 0.95 (90 % central band)
+
+
+def limit_level(x, wave):
+    """
+    Return the median over the record of max |x - 8-wave trailing mean| over the next wave.
+
+    The event "within the limit for the next wave" then happens about half the time in any
+    sea, regular or irregular: a fixed, demanding limit per record (the user's in practice).
+    """
+    mean_samples = MEAN_WAVES * wave
+    sums = np.concatenate([[0.0], np.cumsum(x)])
+    trailing = (sums[mean_samples:] - sums[:-mean_samples]) / mean_samples    # ends at i
+    deviation = np.abs(x[mean_samples:] - trailing[:-1])
+    peaks = np.lib.stride_tricks.sliding_window_view(deviation, wave).max(axis=1)
+    return float(np.median(peaks))
+
+
+def events(values, names):
+    """Return (label, limits, T_op [waves], start within [waves] or None = now) per event."""
+    heave = 'heave' if 'heave' in names else 'z'
+    level = {name: limit_level(values[:, names.index(name)], SAMPLES_PER_WAVE)
+             for name in ('roll', heave)}
+    roll = parse_limits([f"roll dev {level['roll']:.6g}"])
+    heaves = parse_limits([f'{heave} dev {level[heave]:.6g}'])
+    return [('roll 1 wave', roll, 1, None), ('roll 2 waves', roll, 2, None),
+            ('heave 1 wave', heaves, 1, None),
+            ('roll window <= 1 wave', roll, 1, 1), ('roll window <= 2 waves', roll, 1, 2)]
+
+
+def independent_paths(forecaster, steps, count, rng):
+    """Paths with the forecaster's marginal bands, independent leads (the named baseline)."""
+    mean = forecaster.forecast(steps)
+    low, high = forecaster.interval(steps, level=0.9)
+    scale = np.where(np.isfinite(high - low), (high - low) / (2 * Z90), 0.0)
+    return mean + scale * rng.standard_normal((count,) + mean.shape)
+
+
+def run_record(label, values, dt, names, args, first_origin_wave=0, last_origin_wave=None):
+    """Return per-event arrays of forecast, baseline, climatology and outcome per origin."""
+    wave = SAMPLES_PER_WAVE
+    steps = NOW * wave
+    history_samples = min(HISTORY_WAVES * wave, len(values) - steps - 4 * wave)
+    table = events(values, names)
+    spacing = max(1, int(round(args.spacing * wave)))
+    start = max(history_samples, first_origin_wave * wave)
+    stop = len(values) - steps
+    if last_origin_wave is not None:
+        stop = min(stop, last_origin_wave * wave)
+    origins = range(start, stop + 1, spacing)
+    out = {event[0]: {k: [] for k in ('p', 'p_indep', 'clim', 'seen', 'persist')}
+           for event in table}
+    rng = np.random.default_rng(args.seed)
+    began = time.perf_counter()
+    forecaster = AutoForecaster(samples_per_wave=wave, now=NOW)
+    for count, origin in enumerate(origins):
+        history = values[origin - history_samples:origin]
+        future = values[origin:origin + steps]
+        if count % RESELECT_EVERY:
+            forecaster.refit(history, dt)
+        else:
+            forecaster.fit(history, dt)
+        paths = forecaster.sample_paths(steps, args.paths, seed=origin)
+        baseline = independent_paths(forecaster, steps, args.paths, rng)
+        for name, limits, t_op_waves, within_waves in table:
+            t_op = t_op_waves * wave * dt
+            common = {'names': names, 'dt': dt, 'history': history, 'limits': limits,
+                      'mean_samples': MEAN_WAVES * wave}
+            q = assess(paths, t_op_s=t_op, confidence=CONFIDENCE, **common)
+            b = assess(baseline, t_op_s=t_op, confidence=CONFIDENCE, **common)
+            first = observed(future, t_op_s=t_op, **common)
+            row = out[name]
+            if within_waves is None:
+                row['p'].append(q.p_complete[0])
+                row['p_indep'].append(b.p_complete[0])
+                row['seen'].append(first == 0)
+                row['clim'].append(climatology(start_within_s=dt, t_op_s=t_op, **common))
+                # wait-and-see: the last T_op observed were within the limits
+                n_op = window_length(t_op, dt)
+                recent = observed(history[-n_op:], t_op_s=t_op,
+                                  **{**common, 'history': history[:-n_op]})
+                row['persist'].append(recent == 0)
+            else:
+                horizon = within_waves * wave * dt
+                row['p'].append(q.p_window_by(horizon))
+                row['p_indep'].append(b.p_window_by(horizon))
+                row['seen'].append(0 <= first < within_waves * wave)
+                row['clim'].append(climatology(start_within_s=horizon, t_op_s=t_op, **common))
+    seconds = time.perf_counter() - began
+    print(f'{label}: {len(origins)} origins, dt {dt:.4f} s, history {history_samples // wave} '
+          f'waves, {seconds:.0f} s', flush=True)
+    return {name: {k: np.asarray(v, dtype=float) for k, v in row.items()}
+            for name, row in out.items()}, len(origins) * spacing * dt
+
+
+def brier(p, seen):
+    """Return the Brier score of probabilities ``p`` for outcomes ``seen`` (0/1)."""
+    return float(np.mean((p - seen) ** 2))
+
+
+def reliability(p, seen):
+    """Return (bin mean probability, observed frequency, count) for 10 equal bins."""
+    index = np.minimum((p * BINS).astype(int), BINS - 1)
+    rows = []
+    for b in range(BINS):
+        inside = index == b
+        if inside.any():
+            rows.append((p[inside].mean(), seen[inside].mean(), int(inside.sum())))
+    return rows
+
+
+def categorical(p, seen):
+    """Return POD, FAR and CSI of "yes when p >= 0.5" (None where undefined)."""
+    yes = p >= PROBABILITY_YES
+    hits, misses = np.sum(yes & seen), np.sum(~yes & seen)
+    false = np.sum(yes & ~seen)
+
+    def ratio(a, b):
+        return float(a / b) if b else None
+    return ratio(hits, hits + misses), ratio(false, hits + false), \
+        ratio(hits, hits + misses + false)
+
+
+def summarise(label, results, record_s, figure_rows):
+    """Print the skill of one record and keep its reliability rows for the figure."""
+    hours = record_s / 3600.0
+    for name, row in results.items():
+        seen = row['seen'].astype(bool)
+        usable = np.array([c is not None and np.isfinite(c) for c in row['clim']])
+        p, p_indep, clim = row['p'][usable], row['p_indep'][usable], row['clim'][usable]
+        s = seen[usable]
+        if not usable.any():
+            print(f'  {label} {name}: no usable windows')
+            continue
+        bs, bs_clim, bs_indep = brier(p, s), brier(clim, s), brier(p_indep, s)
+        bss = 1 - bs / bs_clim if bs_clim > 0 else float('nan')
+        bss_indep = 1 - bs_indep / bs_clim if bs_clim > 0 else float('nan')
+        bins = reliability(p, s)
+        gaps = [abs(m - f) for m, f, c in bins if c >= MIN_BIN]
+        worst = f'{max(gaps):.3f} ({len(gaps)} bins >= {MIN_BIN})' if gaps else 'no bin >= 20'
+        pod, far, csi = categorical(p, s)
+        line = (f'  {label} | {name} | n {s.size} | base {s.mean():.3f} | BS {bs:.4f} | '
+                f'clim {bs_clim:.4f} | BSS {bss:+.3f} | indep-lead BSS {bss_indep:+.3f} | '
+                f'reliability max gap {worst}')
+        if 'window' in name:
+            fmt = (lambda v: 'n/a' if v is None else f'{v:.3f}')  # noqa: E731
+            line += f' | POD {fmt(pod)} FAR {fmt(far)} CSI {fmt(csi)}'
+        else:
+            go = row['p'][usable] >= CONFIDENCE
+            wait = row['persist'][usable].astype(bool)
+            line += (f' | starts/h forecast {np.sum(go & s) / hours:.1f} ok '
+                     f'{np.sum(go & ~s) / hours:.1f} failed, wait-and-see '
+                     f'{np.sum(wait & s) / hours:.1f} ok {np.sum(wait & ~s) / hours:.1f} failed')
+        print(line, flush=True)
+        figure_rows.setdefault(name, []).append((label, bins))
+
+
+def figure(figure_rows, path):
+    """Draw the reliability diagram of every event and record into ``path``."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    fig, axes = plt.subplots(1, len(figure_rows), figsize=(4 * len(figure_rows), 4.2),
+                             sharey=True)
+    for ax, (name, records) in zip(np.atleast_1d(axes), figure_rows.items()):
+        ax.plot([0, 1], [0, 1], color='0.6', lw=1)
+        ax.fill_between([0, 1], [-0.1, 0.9], [0.1, 1.1], color='0.9')
+        for label, bins in records:
+            kept = [(m, f) for m, f, c in bins if c >= MIN_BIN]
+            if kept:
+                m, f = zip(*kept)
+                ax.plot(m, f, marker='o', ms=3, lw=1, label=label)
+        ax.set(title=name, xlabel='forecast probability', xlim=(0, 1), ylim=(0, 1))
+    np.atleast_1d(axes)[0].set_ylabel(f'observed frequency (bins >= {MIN_BIN} windows)')
+    np.atleast_1d(axes)[-1].legend(fontsize=6, loc='upper left')
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    print(f'figure: {path}')
+
+
+def fresh_record(seed, duration_s):
+    """Simulate a fresh 5415M course-keeping bag with another seed; return its grid."""
+    from ship_dmd_forecast.bagio.make_bags import make_bags
+    out = pathlib.Path(tempfile.mkdtemp(prefix='quiescence_fresh_'))
+    make_bags(out, names=['5415m_course_keeping'], seed=seed, duration_s=duration_s,
+              log=lambda line: print(f'fresh record: {line}', flush=True))
+    return out / '5415m_course_keeping'
+
+
+def load(path, case):
+    """Return grid values, dt [s] and variable names of a bag with the case's configuration."""
+    config = read_config(ROOT / 'config' / f'{case}.yaml')
+    series = load_bag(path, config)
+    return np.asarray(series.values, dtype=float), float(series.dt), list(config['variables'])
+
+
+def main(argv=None):
+    """Run the bench and print one line per record and event."""
+    parser = argparse.ArgumentParser(description=__doc__.split('\n')[1])
+    parser.add_argument('--bags', nargs='*', default=list(BAGS))
+    parser.add_argument('--paths', type=int, default=200)
+    parser.add_argument('--spacing', type=float, default=0.5, help='origin spacing [waves]')
+    parser.add_argument('--seed', type=int, default=1)
+    parser.add_argument('--fresh-seed', type=int, default=7)
+    parser.add_argument('--fresh-duration', type=float, default=3600.0)
+    parser.add_argument('--development', action='store_true',
+                        help='only the development windows of 5415m_course_keeping')
+    parser.add_argument('--figure', type=pathlib.Path,
+                        default=ROOT / 'docs' / 'quiescence' / 'reliability.png')
+    args = parser.parse_args(argv)
+    print(f'{time.strftime("%Y-%m-%d %H:%M")} load {os.getloadavg()[0]:.1f} '
+          f'paths {args.paths} spacing {args.spacing} waves', flush=True)
+    figure_rows = {}
+    records = [(name, ROOT / 'bags' / name, name.split('_')[0]) for name in args.bags]
+    if args.development:
+        records = [('5415m_course_keeping', ROOT / 'bags' / '5415m_course_keeping', '5415m')]
+    for label, path, case in records:
+        values, dt, names = load(path, case)
+        window = ((0, DEVELOPMENT_WAVES) if args.development else
+                  (DEVELOPMENT_WAVES, None) if label == '5415m_course_keeping' else (0, None))
+        results, seconds = run_record(label, values, dt, names, args, *window)
+        summarise(label, results, seconds, figure_rows)
+    if not args.development and args.fresh_seed >= 0:
+        values, dt, names = load(fresh_record(args.fresh_seed, args.fresh_duration), '5415m')
+        label = f'5415m fresh seed {args.fresh_seed}'
+        results, seconds = run_record(label, values, dt, names, args)
+        summarise(label, results, seconds, figure_rows)
+    print(f'{time.strftime("%Y-%m-%d %H:%M")} load {os.getloadavg()[0]:.1f}')
+    if figure_rows:
+        figure(figure_rows, args.figure)
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
