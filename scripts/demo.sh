@@ -47,14 +47,16 @@ start() {
 }
 
 echo "demo: replaying ${DURATION:-all} s of $BAG at ${RATE}x into the forecaster (params $PARAMS)"
+# reliable queues of about 10 s of input at 35x on both ends, so that a stall of a loaded
+# host loses no message
 start forecaster forecaster --ros-args --params-file "$PARAMS" -p use_sim_time:=true \
-  -p input_qos:=reliable -p qos_depth:=1000
+  -p input_qos:=reliable -p qos_depth:=10000
 start roll_monitor roll_monitor --ros-args -p limit:=0.35
 # the recorder prints the live summary on the terminal
 "$BIN/record" "$OUT/outputs" --summary-period 4 --ros-args -p use_sim_time:=true &
 PIDS+=($!)
 
-REPLAY_ARGS=("$BAG" --rate "$RATE" --clock --wait-subscribers 20)
+REPLAY_ARGS=("$BAG" --rate "$RATE" --clock --wait-subscribers 20 --depth 10000)
 if [ -n "$DURATION" ]; then REPLAY_ARGS+=(--duration "$DURATION"); fi
 "$BIN/replay" "${REPLAY_ARGS[@]}"
 sleep 1.5
@@ -66,6 +68,9 @@ grep 'predicted max' "$OUT/roll_monitor.log" | tail -n 3 | sed 's/^\[[^]]*\] \[[
 if grep -q 'WARN\|ERROR' "$OUT/forecaster.log"; then
   echo "demo: forecaster warnings:"
   grep 'WARN\|ERROR' "$OUT/forecaster.log" | head -n 5 | sed 's/^/  /'
+  if grep -q 'grid reset' "$OUT/forecaster.log"; then
+    echo "demo: the host was too busy for ${RATE}x (input lost, the history restarted): try DEMO_RATE=$(awk "BEGIN { print $RATE / 2 }") make demo"
+  fi
 fi
 "$BIN/record" "$OUT/outputs" --plot "$OUT/forecast_vs_realised.png" --source "$BAG"
 END=$(date +%s.%N)
