@@ -5,7 +5,7 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 ISOLATE := scripts/isolated.sh
 
-.PHONY: venv build demo test lint bags hydro figures bench bench-node bench-study bench-load clean
+.PHONY: venv build browser demo test lint bags hydro figures bench bench-node bench-study bench-load clean
 
 $(VENV)/.installed: requirements.txt requirements-dev.txt setup.py
 	test -x $(PY) || $(PYTHON_BASE) -m venv $(VENV)
@@ -25,9 +25,17 @@ build: install/.built
 demo: build
 	$(ISOLATE) scripts/demo.sh
 
+# Headless Chromium for the bridge display's browser tests, from Debian, installed before the
+# tests enter the network namespace (where apt reaches nothing).
+browser:
+	@command -v chromium-headless-shell >/dev/null || command -v chromium >/dev/null || \
+	  { apt-get update -q && DEBIAN_FRONTEND=noninteractive apt-get install -y -q \
+	    --no-install-recommends chromium-headless-shell; } || \
+	  { echo 'make: the browser tests need chromium-headless-shell (apt-get install, as root)' >&2; exit 1; }
+
 # The fault tests kill DDS participants with SIGKILL, which leaves Fast DDS shared-memory
 # ports behind; the suite uses UDPv4 on the loopback of its own network namespace instead.
-test: build
+test: build browser
 	FASTDDS_BUILTIN_TRANSPORTS=UDPv4 $(ISOLATE) $(PY) -m pytest -q test
 
 lint: venv

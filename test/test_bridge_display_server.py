@@ -74,6 +74,15 @@ def test_band_is_shown_only_with_the_forecast_it_belongs_to():
         state.forecast('median', 60.0, 1.0, {'heave': [1.0]})
 
 
+def test_an_unwrapped_yaw_forecast_is_shown_by_the_wrapped_observation():
+    """The forecaster's yaw keeps growing over turns; the page shows it by the data."""
+    state = DisplayState(['yaw'])
+    state.observe(10.0, {'yaw': 3.0})
+    state.forecast('forecast', 10.0, 0.5, {'yaw': [3.0 + 0.01 + 6 * math.pi]})
+    (t, shown), = state.snapshot()['variables'][0]['forecast']
+    assert t == 10.5 and shown == pytest.approx(math.degrees(3.01), abs=1e-3)
+
+
 def test_observations_keep_the_last_waves_and_restart_when_the_clock_goes_back():
     """Observations older than waves_shown T_e go; a jump back in stamps starts anew."""
     state = DisplayState(['pitch'], waves_shown=2.0)

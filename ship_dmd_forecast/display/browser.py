@@ -14,13 +14,20 @@ by a NUL byte), so no port is opened and no websocket client is needed. Use::
         browser.evaluate('document.title')
         browser.screenshot('page.png')
         browser.requested_urls       # every URL the page asked for
+
+From a shell (the demo's screenshot), exit code 1 without Chromium or when the page does not
+draw a snapshot in time::
+
+    python -m ship_dmd_forecast.display.browser http://127.0.0.1:8087/ page.png
 """
+import argparse
 import base64
 import json
 import os
 import select
 import shutil
 import subprocess
+import sys
 import tempfile
 import time
 
@@ -74,7 +81,8 @@ class Chromium:
         self.timeout_s = float(timeout_s)
         self.events = []
         self.requested_urls = []
-        self._profile = tempfile.TemporaryDirectory(prefix='bridge_display_chromium_')
+        self._profile = tempfile.TemporaryDirectory(prefix='bridge_display_chromium_',
+                                                    ignore_cleanup_errors=True)
         self._next_id = 0
         self._buffer = b''
         commands_read, self._commands = os.pipe()
@@ -212,3 +220,28 @@ class Chromium:
     def __exit__(self, *exc):
         """Close the browser."""
         self.close()
+
+
+def main(argv=None):
+    """Save a screenshot of a page once it has drawn a snapshot; return 0, or 1."""
+    parser = argparse.ArgumentParser(description='screenshot of the bridge display')
+    parser.add_argument('url')
+    parser.add_argument('png')
+    parser.add_argument('--width', type=int, default=1280)
+    parser.add_argument('--height', type=int, default=900)
+    parser.add_argument('--wait', default='document.body.dataset.updates >= 2',
+                        help='JavaScript condition to wait for')
+    args = parser.parse_args(argv)
+    try:
+        with Chromium(args.width, args.height) as browser:
+            browser.navigate(args.url)
+            browser.wait_for(args.wait)
+            browser.screenshot(args.png)
+    except BrowserError as error:
+        print(f'browser: {error}', file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -23,7 +23,6 @@ network and cannot leak to one. Use::
     server.close()
 """
 import http.server
-import json
 from pathlib import Path
 import threading
 from urllib.parse import urlsplit
@@ -177,8 +176,7 @@ class DisplayServer:
 
     def state_json(self):
         """Return the current snapshot as compact JSON bytes."""
-        return json.dumps(self.state.snapshot(), separators=(',', ':'),
-                          allow_nan=False).encode()
+        return self.state.snapshot_json().encode()
 
     def join(self):
         """Admit one event stream; return False when there are ``max_clients`` already."""

@@ -15,7 +15,9 @@ whose inputs stop still sees its forecast age); the forecast is stale beyond
 ``stale_after_waves`` encounter periods (docs/bridge_display.md).
 """
 import collections
+import json
 import math
+import re
 import threading
 import time
 
@@ -26,7 +28,11 @@ DISPLAY_UNITS = {'rad': ('deg', 180.0 / math.pi), 'rad/s': ('deg/s', 180.0 / mat
 #: Diagnostic levels (diagnostic_msgs/DiagnosticStatus) as words.
 LEVELS = {0: 'OK', 1: 'WARN', 2: 'ERROR', 3: 'STALE'}
 #: Most observed points per variable in one snapshot (the page is a few hundred pixels wide).
-MAX_POINTS = 300
+MAX_POINTS = 240
+#: Decimals of the times [s] and of the values (display units) that leave for the page.
+TIME_DECIMALS, VALUE_DECIMALS = 3, 4
+#: A series' place in a snapshot before its JSON, encoded once, is put in (:func:`_raw`).
+_PLACE = re.compile(r'"\\u0000(\d+)\\u0000"')
 
 
 def display_unit(si_unit):
@@ -34,11 +40,11 @@ def display_unit(si_unit):
     return DISPLAY_UNITS.get(si_unit, (si_unit, 1.0))
 
 
-def _finite(value, digits=4):
-    """Return ``value`` rounded to ``digits`` significant digits, or None if not finite."""
+def _finite(value, decimals=VALUE_DECIMALS):
+    """Return ``value`` rounded to ``decimals``, or None if it is None or not finite."""
     if value is None or not math.isfinite(value):
         return None
-    return float(f'{value:.{digits}g}')
+    return round(value, decimals)
 
 
 class DisplayState:
@@ -74,7 +80,9 @@ class DisplayState:
         self.stale_after_waves = float(stale_after_waves)
         self._clock = clock
         self._lock = threading.Lock()
+        # display-ready [time, value] pairs per variable: a snapshot only slices them
         self._observed = {v.name: collections.deque() for v in self.variables}
+        self._factor = {v.name: display_unit(v.unit)[1] for v in self.variables}
         self._newest_stamp = None       # ship clock [s] of the newest observation
         self._newest_arrival = None     # wall clock [s] when it arrived
         self._forecast = None           # {'stamp', 'dt', 'values': {name: [...]}}
@@ -99,7 +107,8 @@ class DisplayState:
 
         """
         now = self._clock()
-        if not math.isfinite(stamp_s):
+        stamp_s = _finite(stamp_s, TIME_DECIMALS)
+        if stamp_s is None:
             with self._lock:
                 self.rejected += len(values)
             return
@@ -109,7 +118,8 @@ class DisplayState:
                 series = self._observed.get(name)
                 if series is None:
                     continue
-                if not math.isfinite(value):
+                value = _finite(value * self._factor[name])
+                if value is None:
                     self.rejected += 1
                     continue
                 if series and stamp_s == series[-1][0]:
@@ -118,7 +128,7 @@ class DisplayState:
                 if series and stamp_s < series[-1][0]:
                     series.clear()      # the replay or the ship's clock went back: start anew
                     went_back = True
-                series.append((stamp_s, value))
+                series.append((stamp_s, value, f'[{stamp_s!r},{value!r}]'))
             if went_back or self._newest_stamp is None or stamp_s > self._newest_stamp:
                 self._newest_stamp = stamp_s
                 self._newest_arrival = now
@@ -154,9 +164,14 @@ class DisplayState:
         """
         if band not in ('forecast', 'lower', 'upper'):
             raise ValueError(f'unknown band {band!r}')
-        kept = {v.name: [float(x) for x in series[v.name]] for v in self.variables
-                if v.name in series}
-        entry = {'stamp': float(stamp_s), 'dt': float(dt_s), 'values': kept}
+        stamp_s, dt_s = float(stamp_s), float(dt_s)
+        times = [_finite(stamp_s + (k + 1) * dt_s, TIME_DECIMALS)
+                 for k in range(max(len(x) for x in series.values()) if series else 0)]
+        kept = {name: [[t, _finite(float(x) * factor)] for t, x in zip(times, series[name])]
+                for name, factor in self._factor.items() if name in series}
+        entry = {'stamp': stamp_s, 'values': kept,
+                 'json': {name: json.dumps(pairs, separators=(',', ':'))
+                          for name, pairs in kept.items()}}
         with self._lock:
             if band == 'forecast':
                 self._forecast = entry
@@ -173,32 +188,52 @@ class DisplayState:
     def health(self, level, message, values):
         """Set the forecaster's last diagnostics: level (0..3), message, ``key -> str``."""
         with self._lock:
-            self._health = {'level': int(level), 'message': str(message),
-                            'values': dict(values), 'arrival': self._clock()}
+            self._health = {'level': int(level), 'message': _text(message),
+                            'values': _texts(values), 'arrival': self._clock()}
 
     def quiescence(self, stamp_s, level, message, values):
         """Set the last ``~/quiescence`` answer (docs/quiescence.md): level, message, keys."""
         with self._lock:
             self._quiescence = {'stamp': float(stamp_s), 'level': int(level),
-                                'message': str(message), 'values': dict(values),
+                                'message': _text(message), 'values': _texts(values),
                                 'arrival': self._clock()}
 
     # -- output (HTTP threads) ---------------------------------------------------------------
     def snapshot(self):
-        """Return what the page shows now, as a JSON-ready dict (docs/bridge_display.md)."""
+        """Return what the page shows now, as a dict (docs/bridge_display.md)."""
+        return json.loads(self.snapshot_json())
+
+    def snapshot_json(self):
+        """
+        Return what the page shows now, as JSON text (docs/bridge_display.md).
+
+        The series are encoded once, when they arrive, and put in as they are: a snapshot
+        costs the small dict around them (bench/bench_display.py).
+        """
+        fragments = []
+
+        def raw(text):
+            fragments.append(text)
+            return f'\0{len(fragments) - 1}\0'
+
+        view = self._view(raw)
+        return _PLACE.sub(lambda m: fragments[int(m.group(1))],
+                          json.dumps(view, separators=(',', ':'), allow_nan=False))
+
+    def _view(self, raw):
         now = self._clock()
         with self._lock:
             age = self._forecast_age(now)
             stale_after = (None if self._period is None
                            else self.stale_after_waves * self._period)
             return {
-                'now_stamp_s': _finite(self._now_stamp(now), 12),
+                'now_stamp_s': _finite(self._now_stamp(now), TIME_DECIMALS),
                 'encounter_period_s': _finite(self._period),
                 'forecast_age_s': _finite(age),
                 'stale_after_s': _finite(stale_after),
                 'forecast_stale': (self._forecast is None or age is None or stale_after is None
                                    or age > stale_after),
-                'variables': [self._variable(v) for v in self.variables],
+                'variables': [self._variable(v, raw) for v in self.variables],
                 'quiescence': self._quiescence_view(now),
                 'health': self._health_view(now, age),
             }
@@ -214,37 +249,29 @@ class DisplayState:
             return None
         return max(0.0, current - self._forecast['stamp'])
 
-    def _variable(self, var):
-        unit, factor = display_unit(var.unit)
-        observed = list(self._observed[var.name])
+    def _variable(self, var, raw):
+        observed = self._observed[var.name]
         step = max(1, math.ceil(len(observed) / MAX_POINTS))
-        view = {'name': var.name, 'unit': unit, 'description': var.description,
-                'observed': [[_finite(t, 12), _finite(x * factor)]
-                             for t, x in observed[::-1][::step][::-1]]}
+        shown = list(observed)[::-1][::step][::-1]
+        view = {'name': var.name, 'unit': display_unit(var.unit)[0],
+                'description': var.description,
+                'observed': raw('[' + ','.join(entry[2] for entry in shown) + ']')}
         forecast = self._forecast
         if forecast is not None and var.name in forecast['values']:
-            shift = self._unwrap_shift(var, observed, forecast)
-            view['forecast'] = self._series(forecast, var.name, factor, shift)
+            shift = self._unwrap_shift(var, observed, forecast['values'][var.name])
             bands = [self._bands.get(side) for side in ('lower', 'upper')]
             if all(b is not None and b['stamp'] == forecast['stamp']
                    and var.name in b['values'] for b in bands):
-                view['lower'], view['upper'] = (self._series(b, var.name, factor, shift)
-                                                for b in bands)
+                view['lower'], view['upper'] = (_series(b, var.name, shift, raw) for b in bands)
+            view['forecast'] = _series(forecast, var.name, shift, raw)
         return view
 
-    @staticmethod
-    def _unwrap_shift(var, observed, forecast):
-        """Return the multiple of 2 pi that puts an unwrapped angle's forecast by the data."""
-        if not var.wraps or not observed:
+    def _unwrap_shift(self, var, observed, forecast):
+        """Return the turns (display unit) that put an unwrapped angle's forecast by the data."""
+        if not var.wraps or not observed or not forecast or forecast[0][1] is None:
             return 0.0
-        first = forecast['values'][var.name][0] if forecast['values'][var.name] else 0.0
-        return 2 * math.pi * round((observed[-1][1] - first) / (2 * math.pi))
-
-    @staticmethod
-    def _series(entry, name, factor, shift):
-        stamp, dt = entry['stamp'], entry['dt']
-        return [[_finite(stamp + (k + 1) * dt, 12), _finite((x + shift) * factor)]
-                for k, x in enumerate(entry['values'][name])]
+        turn = 2 * math.pi * self._factor[var.name]
+        return turn * round((observed[-1][1] - forecast[0][1]) / turn)
 
     def _quiescence_view(self, now):
         q = self._quiescence
@@ -253,7 +280,7 @@ class DisplayState:
         values = q['values']
         state = values.get('state') or q['message'].split(':')[0]
         view = {'state': state, 'message': q['message'], 'age_s': _finite(now - q['arrival']),
-                'stamp_s': _finite(q['stamp'], 12)}
+                'stamp_s': _finite(q['stamp'], TIME_DECIMALS)}
         for key in ('t_op_s', 'confidence', 'dt_s', 'horizon_s', 'p_window',
                     'expected_start_s', 'seconds_to_window', 'p_next_window', 'p_go_now'):
             view[key] = _number(values.get(key))
@@ -289,3 +316,20 @@ def _number(text):
         return _finite(float(text))
     except (TypeError, ValueError):
         return None
+
+
+def _series(entry, name, shift, raw):
+    """Return the placed JSON of one forecast series, moved by ``shift`` (display unit)."""
+    if not shift:
+        return raw(entry['json'][name])
+    return [[t, None if x is None else _finite(x + shift)] for t, x in entry['values'][name]]
+
+
+def _text(value):
+    """Return ``value`` as a string without NUL characters (they mark places in a snapshot)."""
+    return str(value).replace('\0', '')
+
+
+def _texts(values):
+    """Return ``key -> value`` as strings without NUL characters."""
+    return {_text(k): _text(v) for k, v in values.items()}

@@ -187,7 +187,10 @@ function renderHealth(h) {
   setText('health-skill', skill.length ? skill.map(([w, x]) => w + ' wave' + (w > 1 ? 's ' : ' ') +
     x.toFixed(2)).join(', ') : 'not scored yet');
   setText('health-age', fmt(h.forecast_age_s, 1, 's'));
-  setText('health-method', h.method ? h.method + (h.choice ? ' (' + h.choice + ')' : '') : '\u2013');
+  // the choice of the auto method is a long description: its start here, all of it on hover
+  const choice = h.choice && h.choice.length > 48 ? h.choice.slice(0, 47) + '\u2026' : h.choice;
+  setText('health-method', h.method ? h.method + (choice ? ' (' + choice + ')' : '') : '\u2013');
+  byId('health-method').title = h.choice || '';
 }
 
 function render(s) {
