@@ -41,8 +41,9 @@ os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
 
 import numpy as np  # noqa: E402  (after the thread setting)
 
-from ship_dmd_forecast.admd import _options, _standardise, _state  # noqa: E402, I100
-from ship_dmd_forecast.admd import ADMD, forecast_windows  # noqa: E402
+from ship_dmd_forecast.admd import ADMD, forecast_windows  # noqa: E402, I100
+from ship_dmd_forecast.dmd_fit import _standardise, _state  # noqa: E402
+from ship_dmd_forecast.dmd_options import _options  # noqa: E402
 
 SETUPS = ((8, 0, 0), (8, 2, 2), (8, 4, 2), (4, 0, 8), (8, 0, 16),
           (4, 0, 16))                                                     # (NIW, NDE, NTS)

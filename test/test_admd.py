@@ -7,8 +7,9 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from ship_dmd_forecast import admd as admd_module
 from ship_dmd_forecast.admd import ADMD, forecast_windows, Persistence
+from ship_dmd_forecast.dmd_fit import _fit
+from ship_dmd_forecast.dmd_options import _options
 
 
 def _rotation_system(rng, radii, angles):
@@ -200,7 +201,7 @@ def test_wide_windows_equal_textbook_exact_dmd(nts, steps):
     # recurrence's limit and takes the modal form of the QR basis
     rng = np.random.default_rng(40 + nts)
     window = _ship_like(rng, 32 + nts)
-    fit = admd_module._fit(window[None], 0.5, admd_module._options(
+    fit = _fit(window[None], 0.5, _options(
         0, nts, 'paper', True, True, None, 0.0, 1, None))
     assert fit.recurrences is not None and fit.corrections is not None
     free = ADMD(0, nts, stabilize=False).fit(window, 0.5)
@@ -225,7 +226,7 @@ def test_svd_failure_falls_back_to_gesvd(monkeypatch, waves):
     def failing_svd(*args, **kwargs):
         raise np.linalg.LinAlgError('SVD did not converge')
 
-    monkeypatch.setattr(admd_module.np.linalg, 'svd', failing_svd)
+    monkeypatch.setattr(np.linalg, 'svd', failing_svd)
     fallback = ADMD(2, 2).fit(window, 0.5).forecast(32)
     np.testing.assert_allclose(fallback, expected, rtol=1e-8, atol=1e-8 * np.abs(expected).max())
 
