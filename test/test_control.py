@@ -6,6 +6,8 @@ import pytest
 from scipy.optimize import lsq_linear
 from scipy.spatial.transform import Rotation
 from ship_dmd_forecast.control import HeaveCompensator, point_sensitivities, point_vertical_motion
+from ship_dmd_forecast.control.closed_loop import point_forecast, PointForecast, preview_at
+from ship_dmd_forecast.control.closed_loop import residual_from_commands, simulate, value_captured
 
 TIGHT = {'eps_abs': 1e-9, 'eps_rel': 1e-9, 'max_iter': 200000, 'polishing': True}
 
@@ -194,3 +196,68 @@ def test_bad_input_raises():
     with pytest.raises(ValueError):
         comp.reset(position=2.0)
     assert comp.counters['steps'] == 0
+
+
+def _sinusoid(t):
+    return 1.2 * np.sin(2 * np.pi * t / 9.0) + 0.4 * np.sin(2 * np.pi * t / 5.3 + 1.0)
+
+
+SETTINGS = {'horizon_s': 6.0, 'stroke': 1.0, 'velocity': 0.8, 'acceleration': 0.8,
+            'latency_s': 0.2, 'actuator_lag_s': 0.3}
+
+
+def test_closed_loop_exact_forecasts_match_perfect_preview():
+    dt = 0.1
+    z = _sinusoid(np.arange(0.0, 150.0, dt))
+    # exact forecasts every 8 s on a 0.5 s grid, 12 s long
+    leads = 0.5 * np.arange(1, 25)
+    timeline = [PointForecast(t0, leads, _sinusoid(t0 + leads)) for t0 in np.arange(0, 150, 8.0)]
+    start = 200
+    perfect = simulate(z, dt, SETTINGS, 'perfect', start=start)
+    forecast = simulate(z, dt, SETTINGS, 'forecast', timeline, start=start, anchor_s=0.0)
+    reactive = simulate(z, dt, SETTINGS, 'reactive', start=start)
+    assert forecast['rms_ratio'] < perfect['rms_ratio'] + 0.1 * (reactive['rms_ratio']
+                                                                 - perfect['rms_ratio'])
+    assert value_captured(forecast['cost'], reactive['cost'], perfect['cost']) > 0.9
+    assert all(r['limit_hits'] == 0 for r in (perfect, forecast, reactive))
+    none = simulate(z, dt, SETTINGS, 'none', start=start)
+    assert none['rms_ratio'] == pytest.approx(1.0)
+    with pytest.raises(ValueError):
+        simulate(z, dt, SETTINGS, 'psychic')
+    with pytest.raises(ValueError):
+        simulate(z, dt, {**SETTINGS, 'latency_s': 0.15}, 'reactive')
+
+
+def test_residual_from_commands_reproduces_the_simulation():
+    dt = 0.1
+    t = np.arange(0.0, 60.0, dt)
+    z = _sinusoid(t)
+    run = simulate(z, dt, SETTINGS, 'reactive')
+    residual, ratio = residual_from_commands(t, run['commands'][:, 0], t, z,
+                                             SETTINGS['actuator_lag_s'])
+    np.testing.assert_allclose(residual, run['residual'], atol=1e-9)
+    assert ratio == pytest.approx(run['rms_ratio'], rel=1e-9)
+    with pytest.raises(ValueError):
+        residual_from_commands(t[::-1], run['commands'][:, 0], t, z)
+    with pytest.raises(ValueError):
+        residual_from_commands(t, np.r_[np.nan, run['commands'][1:, 0]], t, z)
+
+
+def test_preview_and_point_forecast_band():
+    leads = np.arange(1.0, 11.0)
+    forecast = PointForecast(100.0, leads, 2.0 * leads, 2.0 * leads - 1.0, 2.0 * leads + 1.0)
+    preview, lower, upper = preview_at(forecast, 103.0, np.array([0.5, 1.0, 9.0]), 0.0, 103.0,
+                                       anchor_s=0.0)
+    np.testing.assert_allclose(preview, [7.0, 8.0, 20.0])      # linear: 2 (3 + lead)
+    np.testing.assert_allclose((upper - lower)[:2], 2.0)
+    assert upper[2] - lower[2] > 1e8                           # past the forecast's end
+    shifted, _, _ = preview_at(forecast, 103.0, np.array([0.0]), 7.0, 103.0, anchor_s=1.0)
+    np.testing.assert_allclose(shifted, 7.0)                   # anchored to the measurement
+    # band of a deck point: heave band only -> the same half-width; pitch band -> |x| times
+    hrp = np.zeros((2, 3))
+    heave_only = point_forecast(0.0, [1.0, 2.0], hrp, (-50.0, 5.0), hrp - [0.3, 0, 0],
+                                hrp + [0.3, 0, 0])
+    np.testing.assert_allclose(heave_only.upper - heave_only.values, 0.3)
+    pitch_only = point_forecast(0.0, [1.0, 2.0], hrp, (-50.0, 5.0), hrp - [0, 0, 0.01],
+                                hrp + [0, 0, 0.01])
+    np.testing.assert_allclose(pitch_only.upper - pitch_only.values, 0.5)
