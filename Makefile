@@ -5,7 +5,7 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 ISOLATE := scripts/isolated.sh
 
-.PHONY: venv build browser demo test lint bags hydro figures bench bench-node bench-study bench-load clean
+.PHONY: venv build browser demo test lint bags hydro figures bench bench-node bench-study bench-load bench-control clean
 
 $(VENV)/.installed: requirements.txt requirements-dev.txt setup.py
 	test -x $(PY) || $(PYTHON_BASE) -m venv $(VENV)
@@ -61,6 +61,10 @@ bench-node: build
 
 bench-load: build
 	$(ISOLATE) $(PY) bench/bench_load.py
+
+# heave compensator in closed loop on the bags (docs/control.md); QUICK=1 for the short sweep
+bench-control: venv
+	$(PY) bench/bench_control.py $(if $(QUICK),--quick) --jobs 2
 
 bench-study: venv
 	$(PY) bench/bench_study.py
