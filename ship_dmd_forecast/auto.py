@@ -46,10 +46,11 @@ from .admd import ModalTable
 from .auto_calibration import (CALIBRATION_FRACTION, calibration_origins,
                                conformal_calibration, conformal_factor, newey_west_variance,
                                RECENCY_HALF_LIFE)
-from .auto_climatology import (BLEND_LEADS, CLIMATE_WAVES, climatological_forecast,
+from .auto_climatology import (BLEND_LEADS, CLIMATE_WAVES, climatological_centre,
+                               climatological_forecast,
                                climatological_half_width, largest_step, MAX_STEP_RATIO,
-                               MIN_ERROR_PATHS, no_skill_weight, scenario_paths, slew_limited,
-                               smooth_lead_weights)
+                               MIN_ERROR_PATHS, no_skill_weight, scenario_paths,
+                               slew_limited, smooth_lead_weights)
 from .auto_damping import damped, free_growth, MAX_GROWTH, prefix_spread
 from .auto_selection import (backtest_origins, Candidate, CandidateModels, combination_weights,
                              COMBINE_POOL_LEADS, DEFAULT_CANDIDATES, DEFAULT_COMBINE,
@@ -269,16 +270,15 @@ class AutoForecaster:
         self._lead_weights = smooth_lead_weights(choice, len(self.candidates) + 1
                                                  + bool(self.combine), BLEND_LEADS * spw // 32)
         composed, climate = self._compose(x, used, models)
-        # the band of the composed models against climatology says where they have skill
+        # the models have shown skill where the backtests calibrate a band; elsewhere the
+        # forecast hands over to climatology (docs/decisions/auto.md#short-history)
         valid = valid[backtests]
         observed = truth[backtests] + valid * anchors[rows[1:], None]
         scale, scores, cumulative = conformal_calibration(
             valid * (observed - composed[1:]), valid, used[1:], spw, self.now)
-        factor = np.repeat(conformal_factor(scores, cumulative, self.level), spw, axis=0)
-        with np.errstate(invalid='ignore', divide='ignore'):
-            ratio = np.where(np.isinf(factor), np.inf, factor * scale) / self._climate_band(
-                x, self.level)
-        self._climate_weight = no_skill_weight(ratio, BLEND_LEADS * spw // 32)
+        calibrated = np.isfinite(conformal_factor(scores, cumulative, self.level))
+        self._climate_weight = no_skill_weight(np.repeat(calibrated, spw, axis=0),
+                                               BLEND_LEADS * spw // 32)
         final = self._finish(x, used, composed, climate)
         residuals = valid * (observed - final[1:])                             # (J', H, n)
         self._scale, self._scores, self._cumulative = conformal_calibration(
@@ -287,7 +287,7 @@ class AutoForecaster:
         self.error_origins = used[1:].copy()
         self.dt = float(dt)
         self.origins = origins[::-1].copy()
-        self._state = {'forecast': final[0],
+        self._state = {'forecast': final[0], 'climate': climate[0],
                        'coefficients': [coefficient[0] for coefficient in coefficients],
                        'x': x}
         self.choice = tuple(self._describe(wave) for wave in range(self.now))
@@ -399,7 +399,7 @@ class AutoForecaster:
         composed, climate = self._compose(x, last, models)
         self.dt = float(dt)
         self._state = {'forecast': self._finish(x, last, composed, climate)[0],
-                       'coefficients': coefficients, 'x': x}
+                       'climate': climate[0], 'coefficients': coefficients, 'x': x}
         self.choice = tuple(self._describe(wave) for wave in range(self.now))
         return self
 
@@ -536,17 +536,25 @@ class AutoForecaster:
         -------
         lo, hi : ndarray, shape (steps, n)
             Bounds in the units of the snapshots, finite, ``lo <= forecast <= hi``. The
-            half-width is at most the climatological one of the history
-            (:meth:`climatological`), which it is where the backtests are too few for
-            ``level`` (``level (W + 1) > W`` for the total weight ``W`` of a horizon wave's
-            scores; unweighted, ``ceil((N + 1) level) > N``).
+            half-width is at most the climatological one of the recent history; where it
+            is that (:meth:`climatological`: also where the backtests are too few for
+            ``level``, ``level (W + 1) > W`` for the total weight ``W`` of a horizon wave's
+            scores), the band is centred on the climatological forecast, moved toward the
+            forecast as far as needed to hold it.
 
         """
         steps = self._check(steps)
         level = self.level if level is None else self._check_level(level)
-        forecast = self._fitted()['forecast'][:steps]
+        centre, half = self._band(steps, level)
+        return centre - half, centre + half
+
+    def _band(self, steps, level):
+        """Return the centre and half-width of the band, (steps, n) each."""
+        state = self._fitted()
         half = self._half_width(steps, level)
-        return forecast - half, forecast + half
+        capped = half >= self._climate_band(state['x'], level)[:steps]
+        return climatological_centre(state['forecast'][:steps], state['climate'][:steps],
+                                     capped, half), half
 
     def _half_width(self, steps, level):
         """Return the conformal half-width capped by the climatological one, (steps, n)."""
@@ -619,10 +627,9 @@ class AutoForecaster:
         except (TypeError, ValueError) as error:
             raise ValueError(f'seed must be None, an int >= 0 or a numpy Generator, '
                              f'got {seed!r}') from error
-        state = self._fitted()
+        centre, half = self._band(steps, 0.9)
         errors, weights = self._error_library(steps)
-        return scenario_paths(state['forecast'][:steps], self._half_width(steps, 0.9), errors,
-                              weights, count, rng)
+        return scenario_paths(centre, half, errors, weights, count, rng)
 
     def _error_library(self, steps):
         """Complete error paths over ``steps`` leads and their recency weights."""

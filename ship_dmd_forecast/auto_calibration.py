@@ -25,6 +25,8 @@ import numpy as np
 #: Backtest origins calibrate the intervals if their training is at least this fraction of
 #: the final fit's.
 CALIBRATION_FRACTION = 0.75
+#: Fewest backtest origins that calibrate the intervals (the newest ones).
+MIN_CALIBRATION_ORIGINS = 8
 #: Waves back from the newest calibration origin over which an origin's weight halves.
 RECENCY_HALF_LIFE = 8.0
 
@@ -57,9 +59,15 @@ def newey_west_variance(differences, bandwidth):
 
 
 def calibration_origins(origins, length, history):
-    """Return where backtest ``origins`` train on at least CALIBRATION_FRACTION of the final."""
+    """
+    Return which backtest ``origins`` (descending) calibrate the intervals.
+
+    Those whose training has at least CALIBRATION_FRACTION of the final fit's one-step pairs,
+    and at least the newest MIN_CALIBRATION_ORIGINS (a short history has few of the former).
+    """
     # training pairs of the all-the-past models at each origin, relative to the final fit
-    return (origins - 1.0 - history) / (length - 1.0 - history) >= CALIBRATION_FRACTION
+    late = (origins - 1.0 - history) / (length - 1.0 - history) >= CALIBRATION_FRACTION
+    return late | (np.arange(len(origins)) < MIN_CALIBRATION_ORIGINS)
 
 
 def recency_weights(valid, origins, samples_per_wave):

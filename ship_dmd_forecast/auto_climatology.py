@@ -17,11 +17,11 @@ Key decisions (each measured there):
   observation by their autocorrelation, ``mu + r(h) (x_T - mu)`` (the best linear forecast
   from the last value alone); its band is the ``level`` quantile of ``|x - mu|``.
 * A drifting variable (a position: its naive forecast is the last value) has a random walk
-  with drift as its climatology, ``x_T + h d`` with ``d`` the history's mean increment, and
-  as band the ``level`` quantile of the history's ``h``-step increments about ``h d``.
-* Where the calibrated band of the models reaches :data:`NO_SKILL_RATIO` of the
-  climatological band, the models have no skill there and the forecast blends to the
-  climatological one, fully at the climatological band; the band never exceeds it.
+  as its climatology: the last value, with the ``level`` quantile of the window's ``h``-step
+  changes as band.
+* Where no backtest calibrates a band, the models have shown no skill and the forecast hands
+  over to the climatological one; the band never exceeds the climatological band, and where
+  it is that band it is centred on the climatological forecast, moved to hold the forecast.
 * Hand-overs between models at horizon-wave boundaries are blended over
   :data:`BLEND_LEADS` leads on either side; a final slew limit keeps every forecast step
   within :data:`MAX_STEP_RATIO` times the largest step of the last :data:`STEP_WAVES` waves.
@@ -37,9 +37,6 @@ MAX_STEP_RATIO = 3.0
 STEP_WAVES = 8
 #: Leads on either side, in 32nds of a wave, over which a hand-over is blended.
 BLEND_LEADS = 8
-#: Band of the models over the climatological band above which the forecast blends toward
-#: the climatological one (fully at 1).
-NO_SKILL_RATIO = 0.75
 #: Waves of recent history that define the climatology (all of it if shorter): recent enough
 #: to follow a changing sea or a growing motion, long enough for a steady band.
 CLIMATE_WAVES = 16
@@ -91,18 +88,15 @@ def smooth_lead_weights(choice, rows, radius):
     return (cumulative[:, width:width + leads] - cumulative[:, :leads]) / width
 
 
-def no_skill_weight(ratio, radius):
+def no_skill_weight(calibrated, radius):
     """
-    Weight (H, n) of the climatological forecast from the band ratio (H, n) of the models.
+    Weight (H, n) of the climatological forecast: 1 where no backtest calibrates the band.
 
-    0 below :data:`NO_SKILL_RATIO`, 1 from 1 on (inf: no calibrated band, no skill shown),
-    linear between; non-decreasing in the lead (once without skill, always) and averaged
-    over the ``2 radius`` leads before each lead, so that it is smooth in the lead and never
-    above the unsmoothed weight (the models keep every lead where they have skill).
+    ``calibrated`` (H, n) says where the backtests are enough for a conformal band: the
+    models have shown skill only there. The weight is averaged over the ``2 radius`` leads
+    before each lead, so that the hand-over to climatology is smooth in the lead.
     """
-    raw = np.clip((ratio - NO_SKILL_RATIO) / (1.0 - NO_SKILL_RATIO), 0.0, 1.0)
-    raw = np.where(np.isnan(ratio), 1.0, raw)
-    raw = np.maximum.accumulate(raw, axis=0)
+    raw = np.where(calibrated, 0.0, 1.0)
     width = 2 * radius + 1
     padded = np.concatenate([np.repeat(raw[:1], width - 1, axis=0), raw])
     cumulative = np.concatenate([np.zeros_like(raw[:1]), np.cumsum(padded, axis=0)])
@@ -124,16 +118,15 @@ def climatological_forecast(x, origins, steps, drifting, window):
 
     The climatology is that of the last ``window`` samples before the origin. Stationary
     variables: ``mu + r(h) (x[o-1] - mu)`` with their mean ``mu`` and (biased) sample
-    autocorrelation ``r``; drifting ones: ``x[o-1] + h d`` with their mean increment ``d``.
-    Both start at the last observation and are smooth in the lead; (J, H, n).
+    autocorrelation ``r``; drifting ones: the last value ``x[o-1]`` (a random walk, as the
+    naive forecast). Both start at the last observation and are smooth in the lead;
+    (J, H, n).
     """
-    segments, inside, counts = _recent(x, origins, window)
     last = x[origins - 1]
-    lead = np.arange(1, steps + 1)[None, :, None]
-    drift = (last - segments[:, 0]) / np.maximum(counts - 1, 1)[:, None]
-    walk = last[:, None] + lead * drift[:, None]
+    walk = np.repeat(last[:, None], steps, axis=1)
     if np.all(drifting):
         return walk
+    segments, inside, counts = _recent(x, origins, window)
     means = segments.sum(axis=1) / counts[:, None]
     centred = np.where(inside, segments - means[:, None], 0.0)
     size = 1 << int(np.ceil(np.log2(2 * segments.shape[1])))
@@ -149,20 +142,29 @@ def climatological_half_width(x, steps, drifting, level, window):
     Half-width (H, n) of the climatological band of the last ``window`` samples of ``x``.
 
     Stationary variables: the ``level`` quantile of ``|x - mean|`` (the same at every lead);
-    drifting ones: the ``level`` quantile of ``|x[t+h] - x[t] - h d|`` per lead ``h`` with
-    ``d`` the mean increment (as many increments as the window holds).
+    drifting ones: the ``level`` quantile of the ``h``-step changes ``|x[t+h] - x[t]|`` per
+    lead ``h`` (as many as the window holds).
     """
     x = x[-window:]
     half = np.broadcast_to(np.quantile(np.abs(x - x.mean(axis=0)), level, axis=0),
                            (steps, x.shape[1])).copy()
     length = x.shape[0]
-    drift = (x[-1] - x[0]) / max(length - 1, 1)
     for v in np.flatnonzero(drifting):
         for h in range(1, steps + 1):
             shift = min(h, length - 1)
-            changes = x[shift:, v] - x[:length - shift, v]
-            half[h - 1, v] = np.quantile(np.abs(changes - shift * drift[v]), level)
+            half[h - 1, v] = np.quantile(np.abs(x[shift:, v] - x[:length - shift, v]), level)
     return half
+
+
+def climatological_centre(forecast, climate, capped, half_width):
+    """
+    Return the centre (H, n) of the band.
+
+    The forecast, or where ``capped`` the climatological forecast moved toward the forecast
+    until it is at most ``half_width`` away (so that the band still holds the forecast).
+    """
+    return np.where(capped, np.clip(climate, forecast - half_width, forecast + half_width),
+                    forecast)
 
 
 def scenario_paths(forecast, half_width, errors, weights, count, rng):
