@@ -143,16 +143,16 @@ def climatological_half_width(x, steps, drifting, level, window):
 
     Stationary variables: the ``level`` quantile of ``|x - mean|`` (the same at every lead);
     drifting ones: the ``level`` quantile of the ``h``-step changes ``|x[t+h] - x[t]|`` per
-    lead ``h`` (as many as the window holds).
+    lead ``h``, from the same starts ``t`` for every lead (all the window allows).
     """
     x = x[-window:]
     half = np.broadcast_to(np.quantile(np.abs(x - x.mean(axis=0)), level, axis=0),
                            (steps, x.shape[1])).copy()
-    length = x.shape[0]
-    for v in np.flatnonzero(drifting):
-        for h in range(1, steps + 1):
-            shift = min(h, length - 1)
-            half[h - 1, v] = np.quantile(np.abs(x[shift:, v] - x[:length - shift, v]), level)
+    if np.any(drifting):
+        starts = max(1, x.shape[0] - steps)
+        lead = np.minimum(np.arange(1, steps + 1), x.shape[0] - 1)
+        moved = x[np.arange(starts)[None, :] + lead[:, None]][..., drifting]    # (H, S, d)
+        half[:, drifting] = np.quantile(np.abs(moved - x[:starts, drifting]), level, axis=1)
     return half
 
 

@@ -80,3 +80,96 @@ def test_sample_path_correlations_are_those_of_the_backtest_errors(fitted):
     assert np.max(np.abs(observed - expected)) <= 0.1
     # the correlation across leads is far from independence: the paths are joint
     assert expected[2 * 10, 2 * 11] > 0.5
+
+
+def with_drift(length, seed):
+    """Return the coupled channels and a drifting one (a random walk with a drift)."""
+    rng = np.random.default_rng(seed + 1)
+    position = np.cumsum(0.05 + 0.2 * rng.standard_normal(length))
+    return np.column_stack([coupled(length, seed), position])
+
+
+def largest_recent_step(history):
+    """Return the largest step of the last 8 waves, by a loop."""
+    first = len(history) - 8 * SPW - 1
+    steps = [np.abs(history[t + 1] - history[t]) for t in range(first, len(history) - 1)]
+    return np.max(steps, axis=0)
+
+
+def climatological_band(history, drifting, steps, level=0.9):
+    """Return the level quantile of |x - mean| (h-step changes if drifting), 16 waves."""
+    recent = history[-16 * SPW:]
+    band = np.empty((steps, history.shape[1]))
+    for v in range(history.shape[1]):
+        for h in range(1, steps + 1):
+            if drifting[v]:
+                starts = len(recent) - steps
+                values = [abs(recent[t + h, v] - recent[t, v]) for t in range(starts)]
+            else:
+                values = np.abs(recent[:, v] - recent[:, v].mean())
+            band[h - 1, v] = np.quantile(values, level)
+    return band
+
+
+@pytest.mark.parametrize('extra_waves', [0, 1, 3, 6, 14, 30])
+def test_steps_are_bounded_and_bands_are_finite_and_climatological_at_most(extra_waves):
+    model = AutoForecaster(samples_per_wave=SPW, now=4)
+    x = with_drift(4000, seed=60 + extra_waves)
+    length = model.minimum_samples + extra_waves * SPW
+    steps = model.steps
+    drifting = []
+    for end in (length, length + 700, length + 1900):
+        history = x[end - length:end]
+        model.fit(history, DT)
+        for refit in (False, True):
+            if refit:
+                history = x[end - length + 5:end + 5]
+                model.refit(history, DT)
+            forecast = model.forecast(steps)
+            path = np.concatenate([history[-1:], forecast])
+            worst = np.abs(np.diff(path, axis=0)).max(axis=0)
+            assert np.all(worst <= 3.0 * largest_recent_step(history) * (1 + 1e-9))
+            lo, hi = model.interval(steps)
+            assert np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))
+            assert np.all(lo <= forecast + 1e-12) and np.all(forecast <= hi + 1e-12)
+            band = climatological_band(history, model.naive_last, steps)
+            assert np.all((hi - lo) / 2 <= band * (1 + 1e-9))
+            drifting.append(model.naive_last.tolist())
+    # the random walk is judged drifting at least once (both rules of the band are checked)
+    assert [False, False, True] in drifting
+
+
+def test_without_calibrated_band_the_forecast_is_the_climatological_one():
+    # at the minimum history the last horizon wave has no backtest: the forecast there is
+    # the mean of the last 16 waves plus their autocorrelation times the last deviation
+    model = AutoForecaster(samples_per_wave=SPW, now=4)
+    x = coupled(model.minimum_samples, seed=71)
+    model.fit(x, DT)
+    assert model.climatological(model.steps)[-SPW:].all()
+    recent = x[-16 * SPW:]
+    forecast = model.forecast(model.steps)
+    for v in range(2):
+        centred = recent[:, v] - recent[:, v].mean()
+        full = np.correlate(centred, centred, mode='full')[len(centred) - 1:]
+        lead = np.arange(3 * SPW + 4, 4 * SPW)       # past the smooth hand-over
+        expected = recent[:, v].mean() + full[lead + 1] / full[0] * centred[-1]
+        np.testing.assert_allclose(forecast[lead, v], expected, rtol=1e-9, atol=1e-9)
+        # and the band there is the climatological one, centred on that forecast
+        lo, hi = model.interval(model.steps)
+        half = np.quantile(np.abs(centred), 0.9)
+        np.testing.assert_allclose(hi[lead, v] - lo[lead, v], 2 * half, rtol=1e-9)
+        np.testing.assert_allclose((hi[lead, v] + lo[lead, v]) / 2, expected, rtol=1e-9,
+                                   atol=1e-9)
+
+
+def test_short_history_coverage_over_independent_replications():
+    model = AutoForecaster(samples_per_wave=SPW, now=2)
+    length = 12 * SPW + model.history
+    inside = []
+    for seed in range(60):
+        x = coupled(length + model.steps, seed=100 + seed)
+        model.fit(x[:length], DT)
+        lo, hi = model.interval(model.steps)
+        future = x[length:]
+        inside.append(np.mean((future >= lo) & (future <= hi)))
+    assert 0.84 <= np.mean(inside) <= 0.96
