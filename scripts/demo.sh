@@ -52,6 +52,12 @@ echo "demo: replaying ${DURATION:-all} s of $BAG at ${RATE}x into the forecaster
 start forecaster forecaster --ros-args --params-file "$PARAMS" -p use_sim_time:=true \
   -p input_qos:=reliable -p qos_depth:=10000
 start roll_monitor roll_monitor --ros-args -p limit:=0.35
+# the bridge display (docs/bridge_display.md); a browser outside the network namespace of
+# scripts/isolated.sh cannot reach it: SHIP_DMD_NO_NETNS=1 make demo serves it to this machine
+DISPLAY_URL=http://127.0.0.1:${DEMO_DISPLAY_PORT:-8087}/
+start bridge_display bridge_display --ros-args -p port:="${DEMO_DISPLAY_PORT:-8087}"
+echo "demo: bridge display at $DISPLAY_URL$([ "${SHIP_DMD_NETNS:-}" = loopback ] && \
+  echo ' (inside the network namespace; SHIP_DMD_NO_NETNS=1 to open it here)')"
 # the recorder prints the live summary on the terminal
 "$BIN/record" "$OUT/outputs" --summary-period 4 --ros-args -p use_sim_time:=true &
 PIDS+=($!)
@@ -59,6 +65,9 @@ PIDS+=($!)
 REPLAY_ARGS=("$BAG" --rate "$RATE" --clock --wait-subscribers 20 --depth 10000)
 if [ -n "$DURATION" ]; then REPLAY_ARGS+=(--duration "$DURATION"); fi
 "$BIN/replay" "${REPLAY_ARGS[@]}"
+$PY -m ship_dmd_forecast.display.browser "$DISPLAY_URL" "$OUT/bridge_display.png" \
+  && echo "demo: the bridge display's last view: $OUT/bridge_display.png" \
+  || echo "demo: no screenshot of the bridge display (see above)"
 sleep 1.5
 stop_all
 trap - EXIT

@@ -25,6 +25,10 @@ asked), ``variables`` (``[roll, pitch, heave]``), ``forecaster`` (``/forecaster`
 older than two encounter periods greys out), ``update_period_s`` (0.5 s between two
 updates of the page), ``odometry_topic``, ``rudder_topic``, ``propeller_topic``. A bad value
 or an address that cannot be bound ends the node with exit code 2 and one line on stderr.
+
+The node spins rclpy's ``EventsExecutor``: with the 5415M inputs at rate 1 (odometry 20 Hz)
+its CPU was 0.83-0.87 % of a core, against 2.00-2.33 % with the ``SingleThreadedExecutor``
+(two runs each, in turn, at load 20 on two cores; docs/bridge_display.md).
 """
 import math
 import sys
@@ -32,7 +36,7 @@ import sys
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
@@ -153,7 +157,7 @@ def _run(argv):
     with ros_session(argv):
         node = BridgeDisplay()
         try:
-            executor = SingleThreadedExecutor()
+            executor = EventsExecutor()
             executor.add_node(node)
             spin(executor)
         finally:

@@ -152,8 +152,9 @@ function renderMotions(s) {
   for (const v of s.variables) {
     const fig = plotFor(v), last = v.observed.length ? v.observed[v.observed.length - 1][1] : null;
     const next = v.forecast ? v.forecast[v.forecast.length - 1] : null;
+    const lead = next ? next[0] - s.now_stamp_s : null;
     fig.querySelector('.value').textContent = 'now ' + fmt(last, 2, v.unit) +
-      (next ? ', forecast at +' + fmt(next[0] - s.now_stamp_s, 0, 's') + ' ' +
+      (next ? ', forecast at ' + (lead >= 0 ? '+' : '') + fmt(lead, 0, 's') + ' ' +
         fmt(next[1], 2, v.unit) : '');
     if (s.now_stamp_s !== null) drawMotion(fig.querySelector('canvas'), v, s.now_stamp_s);
   }
