@@ -49,14 +49,14 @@ def _unlabelled(fig):
 
 @pytest.fixture
 def drawn(monkeypatch):
-    """Collect the unlabelled axes of every figure saved while the test runs."""
+    """Collect every figure saved while the test runs, by file name."""
     pytest.importorskip('matplotlib')
     from matplotlib.figure import Figure
     found = {}
     save = Figure.savefig
 
     def checked(fig, path, *args, **kwargs):
-        found[pathlib.Path(path).name] = _unlabelled(fig)
+        found[pathlib.Path(path).name] = fig
         return save(fig, path, *args, **kwargs)
 
     monkeypatch.setattr(Figure, 'savefig', checked)
@@ -77,7 +77,7 @@ def test_study_figures_carry_units(drawn, tmp_path):
     result = study.run_study([series], design, progress=False, modal_waves=2)
     write_figures(result, study.summarize(result), tmp_path)
     assert len(drawn) >= 7
-    assert {name: bad for name, bad in drawn.items() if bad} == {}
+    assert {name: _unlabelled(fig) for name, fig in drawn.items() if _unlabelled(fig)} == {}
 
 
 def test_bag_overview_figures_carry_units(drawn, tmp_path):
@@ -89,4 +89,42 @@ def test_bag_overview_figures_carry_units(drawn, tmp_path):
                  overview.plot_trajectory):
         draw(data, tmp_path / f'{draw.__name__}.png')
     assert len(drawn) == 3
-    assert {name: bad for name, bad in drawn.items() if bad} == {}
+    assert {name: _unlabelled(fig) for name, fig in drawn.items() if _unlabelled(fig)} == {}
+
+
+def test_record_plot_draws_the_latest_covered_forecast_in_degrees(drawn, tmp_path):
+    """``record --plot`` picks the latest forecast the source covers; roll is in degrees."""
+    from builtin_interfaces.msg import Duration, Time
+    from rclpy.serialization import serialize_message
+    from rosbags.typesys import get_typestore, Stores
+    from ship_dmd_forecast.bagio.reader import read_bag
+    from ship_dmd_forecast.bagio.recovery import StreamingBagWriter
+    from ship_dmd_forecast.ros import record
+    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+    source = ROOT / 'bags' / '5415m_short'
+    period = float(read_bag(source).metadata['run']['mean_encounter_period_s'])
+    dt, names = period / 32, ['heave', 'roll']
+    writer = StreamingBagWriter(tmp_path / 'out')
+    channel = writer.add_topic('/forecaster/forecast/trajectory',
+                               'trajectory_msgs/msg/JointTrajectory',
+                               typestore=get_typestore(Stores.ROS2_JAZZY))
+    for issued_s in (100.0, 300.0, 599.0):         # the last one's horizon is past the end
+        msg = JointTrajectory(joint_names=names)
+        msg.header.stamp = Time(sec=int(issued_s))
+        for k in range(32):
+            lead_ns = int(round((k + 1) * dt * 1e9))
+            msg.points.append(JointTrajectoryPoint(
+                positions=[0.5, 0.1], time_from_start=Duration(sec=lead_ns // 10 ** 9,
+                                                               nanosec=lead_ns % 10 ** 9)))
+        writer.write(channel, int(issued_s * 1e9), serialize_message(msg))
+    writer.close()
+    args = record.parse_args([str(tmp_path / 'out'), '--plot', str(tmp_path / 'f.png'),
+                              '--source', str(source)])
+    assert record.plot(args) == 0
+    fig = drawn['f.png']
+    assert _unlabelled(fig) == []
+    assert 't = 300.0 s' in fig._suptitle.get_text()
+    heave, roll = fig.axes
+    assert heave.get_ylabel() == 'heave [m]' and roll.get_ylabel() == 'roll [deg]'
+    forecast_line, = (line for line in roll.lines if line.get_label() == 'forecast')
+    np.testing.assert_allclose(forecast_line.get_ydata(), np.degrees(0.1))

@@ -286,6 +286,8 @@ def read_messages(path, msgtype=None, topic_suffix=None):
         connections = [c for c in reader.connections
                        if (msgtype is None or c.msgtype == msgtype)
                        and (topic_suffix is None or c.topic.endswith(topic_suffix))]
+        if not connections:         # rosbags reads every connection when given none
+            return
         for _, _, raw in reader.messages(connections=connections):
             yield bytes(raw)
 
