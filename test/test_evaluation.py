@@ -280,8 +280,8 @@ def test_tidy_table_has_one_row_per_window_and_setup(tmp_path, result):
         table = list(csv.DictReader(stream))
     cells = len(SMALL.niw) * len(SMALL.nde) * len(SMALL.nts)
     hankel = len(SMALL.niw)
-    # the ADMD grid, the Hankel DMD per NIW, persistence and the setup-free methods
-    expected = SMALL.samples * len(SMALL.now) * (cells + hankel + 1 + len(study.FITTED))
+    # the ADMD grid, the Hankel DMD per NIW, persistence, the setup-free methods, the limit
+    expected = SMALL.samples * len(SMALL.now) * (cells + hankel + 2 + len(study.FITTED))
     assert rows == len(table) == expected == study.table_rows(result)
     bag = result.bags[0]
     row = next(r for r in table if r['method'] == 'admd' and r['niw'] == '4' and

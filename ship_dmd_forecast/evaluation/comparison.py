@@ -83,6 +83,11 @@ def headline_lines(entry):
                 parts.append(_versus(methods, tests, family,
                                      f'the {_name(methods[family], family)}'))
         parts.append(_versus(methods, tests, 'persistence', 'persistence'))
+        limit = row.get('auto_vs_limit')
+        if limit:
+            parts.append(f'{limit["ratio"]:.2f}x the median NRMSE of the linear limit on the '
+                         f'{limit["windows"]} windows it holds out (a VAR fitted on the first '
+                         'half: not causal)')
         interval = row.get('auto_interval')
         if interval and interval.get('coverage') is not None:
             parts.append(f'its {interval["level"]:.0%} interval covers '

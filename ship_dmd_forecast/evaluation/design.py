@@ -31,9 +31,10 @@ METRICS = ('nrmse', 'r', 'aam', 'nammae')
 #: Waves of history before every origin for the methods that use a long past (auto, VAR,
 #: AR, window mean); the origins are drawn with this past for every method.
 DEFAULT_HISTORY_WAVES = 64
-#: Every method of the study: the ADMD grid, its baselines and the auto forecaster.
+#: Every method of the study: the ADMD grid, its baselines, the auto forecaster and the
+#: linear limit (not causal).
 ALL_METHODS = ('admd', 'hankel', 'persistence', 'periodic_persistence', 'channel_ar', 'var',
-               'window_mean', 'auto')
+               'window_mean', 'auto', 'limit')
 
 
 @dataclass(frozen=True)

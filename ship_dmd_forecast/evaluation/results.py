@@ -31,6 +31,9 @@ VAR = 'var'
 WINDOW_MEAN = 'window_mean'
 #: :class:`ship_dmd_forecast.auto.AutoForecaster`.
 AUTO = 'auto'
+#: The linear limit: one VAR fitted on the first half of the series, NOT causal
+#: (:mod:`.limit`; NaN on windows of the first half).
+LIMIT = 'limit'
 #: Baselines (methods that are neither the ADMD grid nor ``auto``).
 BASELINES = (PERSISTENCE, HANKEL, PERIODIC, CHANNEL_AR, VAR, WINDOW_MEAN)
 #: Interval statistics of ``auto``, in the order of the stored arrays.

@@ -17,7 +17,7 @@ from scipy import stats
 
 from .design import METRICS
 from .methods import INTERVAL_LEVEL
-from .results import AUTO, BASELINES, DMD, HANKEL, INTERVAL_STATISTICS, PERSISTENCE
+from .results import AUTO, BASELINES, DMD, HANKEL, INTERVAL_STATISTICS, LIMIT, PERSISTENCE
 from .results import window_scores
 
 
@@ -111,7 +111,8 @@ def skill(bag, design, windows_select=None, windows_score=None):
     list of dict
         One entry per NOW: ``best_baseline``; ``methods`` (name -> setup, NRMSE quartiles,
         ``skill_vs_best_baseline_pct``, ``skill_vs_persistence_pct``); ``paired_tests``;
-        ``auto_interval`` (coverage and width, means over all windows and variables).
+        ``auto_interval`` (coverage and width, means over all windows and variables);
+        ``auto_vs_limit`` (:func:`limit_ratio`) when both were scored.
 
     """
     count = len(bag.origins)
@@ -151,9 +152,20 @@ def skill(bag, design, windows_select=None, windows_score=None):
                 if other in values:
                     row['paired_tests'][f'auto~{other}'] = paired_test(values[AUTO],
                                                                        values[other])
+        if AUTO in values and LIMIT in values:
+            row['auto_vs_limit'] = limit_ratio(values[AUTO], values[LIMIT])
         row['auto_interval'] = interval_summary(bag, design, now)
         rows.append(row)
     return rows
+
+
+def limit_ratio(auto, limit):
+    """Median NRMSE of ``auto`` over the limit's on the windows both score, or None."""
+    held_out = np.isfinite(limit) & np.isfinite(auto)
+    if not held_out.any():
+        return None
+    return {'windows': int(held_out.sum()),
+            'ratio': _median(auto[held_out]) / _median(limit[held_out])}
 
 
 def interval_summary(bag, design, now):
@@ -337,6 +349,9 @@ def summarize(result):
                              'truth samples in [lo, hi]; width = mean (hi - lo) / whole-series '
                              'deviation; means over windows and variables',
             'paired_tests': 'Wilcoxon signed-rank on per-window NRMSE (scipy.stats.wilcoxon)',
+            'limit': 'NOT causal: one VAR, lags 0..64 step 2, fitted on the first half of the '
+                     'series, scored on the windows of the second half (NaN elsewhere); '
+                     'auto_vs_limit = median auto / median limit on those windows',
         },
         'runtime_s': result.runtime_s,
         'workers': result.workers,

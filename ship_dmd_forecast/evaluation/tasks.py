@@ -16,8 +16,9 @@ from typing import NamedTuple
 import numpy as np
 
 from .design import METRICS, window_indices
+from .limit import limit_forecasts
 from .methods import FITTED, forecast_method, interval_statistics, window_length
-from .results import AUTO, DMD, HANKEL, WINDOW_MEAN
+from .results import AUTO, DMD, HANKEL, LIMIT, WINDOW_MEAN
 from ..admd import constant_channels, forecast_windows
 from ..augmentation import history_length
 from ..config import SAMPLES_PER_WAVE
@@ -147,7 +148,7 @@ def plan_method_tasks(design, payloads):
     Tasks of the methods without a setup (:data:`.methods.FITTED` in ``design.methods``).
 
     One task per bag, method and chunk of :data:`CHUNK_WINDOWS` windows, ``auto`` (by far
-    the most expensive) first.
+    the most expensive) first; the limit (:data:`.results.LIMIT`) too, if in the design.
 
     Returns
     -------
@@ -155,7 +156,8 @@ def plan_method_tasks(design, payloads):
         With ``niw = nde = nts = 0``, no cells and ``method`` set.
 
     """
-    methods = sorted((m for m in FITTED if m in design.methods), key=lambda m: m != AUTO)
+    methods = sorted((m for m in FITTED + (LIMIT,) if m in design.methods),
+                     key=lambda m: m != AUTO)
     return [Task(bag, 0, 0, 0, start, min(start + CHUNK_WINDOWS, design.samples), (), method)
             for method in methods for bag in payloads
             for start in range(0, design.samples, CHUNK_WINDOWS)]
@@ -193,6 +195,9 @@ def evaluate_chunk(payload, task, spw, nows, stabilize):
     mean, scale = payload['mean'], payload['scale']
     steps = spw * max(nows)
     truth = values[origins[:, None] + np.arange(steps)[None, :]]
+    if task.method == LIMIT:                      # NaN on first-half windows: not causal
+        forecast = limit_forecasts(values, origins, steps, spw)
+        return _score((forecast - mean) / scale, (truth - mean) / scale, spw, nows)
     if task.method != DMD:
         length = window_length(task.method, spw, nows, payload['history_waves'])
         windows = values[window_indices(origins, length)]
