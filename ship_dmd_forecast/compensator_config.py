@@ -54,6 +54,9 @@ PARAMETERS = (
               read_only=True),
     _positive('max_acceleration_m_s2', 1.0, 'm/s^2', 'hard acceleration limit of the '
               'actuator', read_only=True),
+    _p('measurement_wait_s', float, 0.1, 's', 'a control instant is stepped when odometry '
+       'stamped at or after it arrives, or by the timer this long after it (odometry late '
+       'or lost: the last measurement is used)', low=0.0, high=10.0, read_only=True),
     _p('latency_s', float, 0.0, 's', 'measurement latency the MPC compensates (odometry '
        'age at the step)', low=0.0, read_only=True),
     _p('actuator_lag_s', float, 0.0, 's', 'first-order lag of the actuator that the MPC '

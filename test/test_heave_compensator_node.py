@@ -132,13 +132,24 @@ def forecast_of(stamp_ns, span_s=20.0, dt_s=0.25, shift=0.0, names=NAMES):
 def measure(node, t_s):
     """Give the node the odometry of :func:`motions` at ``t_s`` [s] and set its clock."""
     node.clock_ns = int(round(t_s * NS))
+    node.fed_s = t_s
     node.on_odometry(odometry(node.clock_ns, *motions(t_s)))
 
 
 def tick(node, t_s):
-    """Measure at ``t_s`` and run one control tick; return the step's arguments."""
-    measure(node, t_s)
-    node.on_tick()
+    """
+    Run the node up to ``t_s`` as the bag would; return the arguments of its last step.
+
+    Odometry every 0.05 s from the last time fed (or 1 s before ``t_s``), each followed by
+    a timer callback at the same clock time.
+    """
+    last = getattr(node, 'fed_s', None)
+    start = t_s - 1.0 if last is None else last + 0.05
+    steps = len(node.compensator.calls)
+    for k in range(int(round(start * 20)), int(round(t_s * 20)) + 1):
+        measure(node, k / 20)
+        node.on_tick()
+    assert len(node.compensator.calls) > steps, 'no control instant was due'
     return node.compensator.calls[-1]
 
 
@@ -164,23 +175,27 @@ def test_preview_is_the_forecast_point_motion_at_the_control_instants(ros_contex
     try:
         assert tick(node, 100.0)[1] is None                 # no forecast yet: reactive
         node.on_forecast(forecast_of(int(99.5 * NS)))
-        z, preview, lower, upper = tick(node, 101.23)
-        leads = 101.23 + 0.1 * np.arange(1, 41)
+        z, preview, lower, upper = tick(node, 101.2)
+        leads = 101.2 + 0.1 * np.arange(1, 41)
         # the preview's shift toward the measurement is the same interpolation error
         np.testing.assert_allclose(preview, point_motion(leads), rtol=0, atol=2 * INTERPOLATION)
-        assert z == pytest.approx(point_motion(101.23), abs=1e-6)   # float32-free closed form
+        # stepped on the odometry stamped at the instant, with its measurement
+        assert z == pytest.approx(point_motion(101.2), abs=1e-9)
         assert lower is None and upper is None               # no band published
         command = node.pub_command.messages[-1]
         assert list(command.name) == ['compensator']
         # stamped with the instant its position is for: the next tick
-        assert command.header.stamp.sec * NS + command.header.stamp.nanosec == 101_330_000_000
+        assert command.header.stamp.sec * NS + command.header.stamp.nanosec == 101_300_000_000
         position, velocity, acceleration = (command.position[0], command.velocity[0],
                                             command.effort[0])
         assert abs(position) <= 1.0 and abs(velocity) <= 1.0 and abs(acceleration) <= 1.0
         _, values = diagnostics(node)
         assert values['mode'] == 'preview'
-        assert float(values['forecast_age_s']) == pytest.approx(1.73)
-        assert values['commands'] == '2' and values['preview_steps'] == '1'
+        assert float(values['forecast_age_s']) == pytest.approx(1.7)
+        # one step per 0.1 s instant from 98.9 s (the first timer callback, at 99 s, steps
+        # the instant measurement_wait_s before it), none late, the last 12 with preview
+        assert values['commands'] == str(len(node.compensator.calls)) == '24'
+        assert values['preview_steps'] == '12' and values['late_steps'] == '0'
     finally:
         node.destroy_node()
 
@@ -197,18 +212,41 @@ def test_forecast_age_and_reach_switch_the_mode_at_once_both_ways(ros_context):
         assert status.level == b'\x01'
         node.on_forecast(forecast_of(int(105.0 * NS), span_s=60.0))
         assert tick(node, 105.2)[1] is not None              # back at once
-        # a forecast that ends before the horizon does: 6 s long, 4 s horizon, 2.1 s old
-        node.on_forecast(forecast_of(int(103.2 * NS), span_s=6.0))
-        assert tick(node, 105.2)[1] is not None              # reaches 9.2 s of 9.2 s
+        # a forecast that ends before the horizon does: 6 s long, 4 s horizon
+        node.on_forecast(forecast_of(int(103.3 * NS), span_s=6.0))
+        assert tick(node, 105.3)[1] is not None              # reaches 9.3 s of 9.3 s
         assert tick(node, 105.4)[1] is None
         assert 'ends before the horizon' in node.diagnostics().message
         _, values = diagnostics(node)
         assert values['switches_to_reactive'] == '2'
-        assert values['reactive_steps'] == '2' and values['preview_steps'] == '3'
+        assert values['late_steps'] == '0' and values['missed_ticks'] == '0'
         # the runtime parameter is read at every tick
         node.set_parameters([Parameter('max_forecast_age_s', value=30.0)])
         node.on_forecast(forecast_of(int(90.0 * NS), span_s=60.0))
         assert tick(node, 105.5)[1] is not None              # 15.5 s old, allowed now
+    finally:
+        node.destroy_node()
+
+
+def test_a_late_timer_is_caught_up_and_a_long_silence_counted(ros_context):
+    """Without fresh odometry the timer steps each instant once, measurement_wait_s late."""
+    node = make_node()
+    try:
+        measure(node, 10.0)
+        node.on_tick()                            # steps 9.9 s, 0.1 s before the clock
+        node.clock_ns = 10_450_000_000            # late: 10.0, 10.1, 10.2, 10.3 are due
+        node.on_tick()
+        node.clock_ns = 10_480_000_000            # nothing due
+        node.on_tick()
+        stamps = [m.header.stamp.sec * NS + m.header.stamp.nanosec
+                  for m in node.pub_command.messages]
+        assert stamps == [10_000_000_000 + k * 100_000_000 for k in range(5)]
+        node.clock_ns = 12_000_000_000            # 1.5 s silent: the grid starts again
+        node.on_tick()
+        _, values = diagnostics(node)
+        assert values['late_steps'] == '3' and values['missed_ticks'] == '15'
+        assert values['commands'] == '6' and len(node.compensator.calls) == 6
+        assert node.pub_command.messages[-1].header.stamp.sec == 12
     finally:
         node.destroy_node()
 
@@ -397,3 +435,201 @@ def test_sigint_and_sigterm_exit_0(tmp_path, sig):
         time.sleep(0.5)
         assert procs.stop('compensator', sig) == 0, procs.log('compensator')
     assert 'Traceback' not in procs.log('compensator')
+
+
+BAG_5415M = ROOT / 'bags' / '5415m_short'
+#: config/heave_compensator.yaml, as the offline run's HeaveCompensator settings.
+YAML_POINT = (-50.0, -8.0)
+YAML_SETTINGS = {'horizon_s': 32.0, 'stroke': 1.1, 'velocity': 1.5, 'acceleration': 1.0}
+DT = 0.1
+
+
+def _start_pipeline(procs, tmp_path, rate, duration, forecaster=(), compensator=(),
+                    record=True):
+    """Start forecaster (5415M), compensator, record and a --clock replay of 5415m_short."""
+    ros2_run, share, _ = _helpers()
+    sim = ('-p', 'use_sim_time:=true')
+    procs.start('forecaster', ros2_run('forecaster', '--ros-args', '--params-file',
+                                       share('config', '5415m.yaml'), *sim,
+                                       '-p', 'input_qos:=reliable', '-p', 'qos_depth:=1000',
+                                       *forecaster))
+    procs.start('compensator', ros2_run('heave_compensator', '--ros-args', '--params-file',
+                                        share('config', 'heave_compensator.yaml'), *sim,
+                                        '-p', 'input_qos:=reliable', *compensator))
+    if record:
+        procs.start('record', ros2_run('record', str(tmp_path / 'out'), '--also',
+                                       '/heave_compensator/command',
+                                       'sensor_msgs/msg/JointState', '--ros-args', *sim))
+    # /clock every 0.05 s of bag time: the 10 Hz ticks fall on it, at a fifth of the load
+    return procs.start('replay', ros2_run('replay', str(BAG_5415M), '--rate', str(rate),
+                                          '--clock', '--clock-period', '0.05', '--duration',
+                                          str(duration), '--wait-subscribers', '30'))
+
+
+def _recorded(path):
+    """Return the recorded commands, forecasts (with arrival times) and bands of a run."""
+    from rosbags.rosbag2 import Reader
+    from sensor_msgs.msg import JointState
+    with Reader(path) as reader:
+        topics = {c.topic: c for c in reader.connections}
+
+        def read(topic, cls):
+            return [(t / NS, deserialize_message(bytes(raw), cls))
+                    for _, t, raw in reader.messages([topics[topic]])]
+        commands = [m for _, m in read('/heave_compensator/command', JointState)]
+        forecasts = read('/forecaster/forecast/trajectory', JointTrajectory)
+        bands = {edge: {_motion_arrays(m)[0]: _motion_arrays(m)[2] for _, m in
+                        read(f'/forecaster/forecast/{edge}', JointTrajectory)}
+                 for edge in ('lower', 'upper')}
+    return commands, forecasts, bands
+
+
+def _recorded_status(path):
+    """Return the values of the compensator's last recorded /diagnostics status."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from ship_dmd_forecast.ros.record import read_messages
+    statuses = [status for raw in read_messages(path, topic_suffix='/diagnostics')
+                for status in deserialize_message(raw, DiagnosticArray).status
+                if status.name.endswith('heave compensator')]
+    return {kv.key: kv.value for kv in statuses[-1].values}
+
+
+def _motion_arrays(msg):
+    """Return (stamp [s], time_from_start [s], heave/roll/pitch (steps, 3)) of a forecast."""
+    names = list(msg.joint_names)
+    columns = [names.index(m) for m in ('heave', 'roll', 'pitch')]
+    offsets = np.array([p.time_from_start.sec + p.time_from_start.nanosec / NS
+                        for p in msg.points])
+    values = np.array([p.positions for p in msg.points])[:, columns]
+    return msg.header.stamp.sec + msg.header.stamp.nanosec / NS, offsets, values
+
+
+def _plant():
+    """Return the bag's odometry times [s] and the deck point's vertical motion [m]."""
+    from ship_dmd_forecast.bagio.reader import read_bag
+    from ship_dmd_forecast.control import point_vertical_motion
+    from ship_dmd_forecast.variables import extract
+    odometry = read_bag(BAG_5415M)['odometry']
+    heave, roll, pitch = extract(['heave', 'roll', 'pitch'], 'odometry', odometry.values).T
+    return odometry.stamps_ns / NS, point_vertical_motion(heave, roll, pitch, YAML_POINT)
+
+
+def _rms(values):
+    return float(np.sqrt(np.mean(np.square(values))))
+
+
+def test_end_to_end_residual_matches_the_offline_closed_loop(tmp_path):
+    """
+    Replay, forecaster (auto), compensator, record: the residual of the recorded commands.
+
+    Compared with :func:`ship_dmd_forecast.control.closed_loop.simulate` (mode ``band``)
+    on the same bag, on the node's timeline (first tick on, 10 Hz) and with the forecasts
+    and bands the recorder received, each available from its arrival (the recorder's sim
+    clock): the ratio RMS(residual) / RMS(point motion) over the run and over the part after
+    the first forecast, within 5 %.
+    """
+    from ship_dmd_forecast.control.closed_loop import (point_forecast, residual_from_commands,
+                                                       simulate)
+    _, _, Processes = _helpers()
+    rate, duration = 3.0, 270.0
+    with Processes(tmp_path) as procs:
+        replay = _start_pipeline(procs, tmp_path, rate, duration)
+        deadline = time.monotonic() + duration / rate + 120.0
+        while replay.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.5)
+        assert replay.returncode == 0, procs.log('replay')
+        time.sleep(2.0)
+        assert procs.stop('compensator', signal.SIGINT) == 0, procs.log('compensator')
+        assert procs.stop('forecaster', signal.SIGINT) == 0, procs.log('forecaster')
+        assert procs.stop('record', signal.SIGTERM) == 0, procs.log('record')
+    for name in ('compensator', 'forecaster', 'record'):
+        assert 'Traceback' not in procs.log(name), procs.log(name)
+    commands, forecasts, bands = _recorded(tmp_path / 'out')
+    times = np.array([c.header.stamp.sec + c.header.stamp.nanosec / NS for c in commands])
+    position = np.array([c.position[0] for c in commands])
+    command = np.array([(c.position[0], c.velocity[0], c.effort[0]) for c in commands])
+    assert np.all(np.isfinite(command))
+    assert np.all(np.abs(command) <= np.array([1.1, 1.5, 1.0]) * (1 + 1e-9))
+    # one command per control instant: late ticks are caught up, none lost
+    np.testing.assert_allclose(np.diff(times), DT, atol=1e-6)
+    assert len(forecasts) >= 4 and len(bands['lower']) >= 4, procs.log('forecaster')
+
+    plant_t, plant_z = _plant()
+    start = times[0] - DT                          # the first tick
+    grid = start + DT * np.arange(int(round((times[-1] - start) / DT)) + 1)
+    timeline = []
+    for arrival, msg in forecasts:
+        stamp, offsets, motions = _motion_arrays(msg)
+        # available from its arrival; its leads re-counted from then (same instants)
+        timeline.append(point_forecast(arrival - start, offsets + stamp - arrival, motions,
+                                       YAML_POINT, lower=bands['lower'].get(stamp),
+                                       upper=bands['upper'].get(stamp)))
+    z = np.interp(grid, plant_t, plant_z)
+    offline = {'band': simulate(z, DT, YAML_SETTINGS, 'band', timeline, start=1)}
+    node_residual, node_ratio = residual_from_commands(times, position, plant_t, plant_z)
+    nearest = np.round((times - start) / DT).astype(int)
+    preview = times >= start + timeline[0].issue_time_s
+    for window in (slice(None), preview):
+        ours = _rms(node_residual[window]) / _rms(np.interp(times[window], plant_t, plant_z))
+        theirs = (_rms(offline['band']['residual'][nearest][window])
+                  / _rms(z[nearest][window]))
+        assert abs(ours - theirs) <= 0.05 * theirs, (ours, theirs)
+    assert node_ratio < 0.7                        # it compensates at all
+    # the preview gains little over none on this short a history (the offline runs differ
+    # by about 2 %), so the node's own account says that it stepped with the preview and
+    # band from the first forecast on: in preview at the end, never back to reactive
+    status = _recorded_status(tmp_path / 'out')
+    assert status['mode'] == 'preview' and status['band_in_use'] == 'true', status
+    assert status['switches_to_reactive'] == '0' and int(status['preview_steps']) > 500
+    assert status['limit_violations'] == status['internal_errors'] == '0', status
+    assert offline['band']['limit_hits'] == 0
+
+
+def test_forecaster_killed_the_node_goes_on_reactively(ros_context, tmp_path):
+    """Kill -9 of the forecaster: reactive once the last forecast is too old, commands go on."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from sensor_msgs.msg import JointState
+    _, _, Processes = _helpers()
+    probe = rclpy.create_node('compensator_probe')
+    commands, statuses = [], []
+    probe.create_subscription(JointState, '/heave_compensator/command',
+                              lambda m: commands.append(time.monotonic()), 100)
+    probe.create_subscription(DiagnosticArray, '/diagnostics', lambda m: statuses.extend(
+        s for s in m.status if s.name.endswith('heave compensator')), 10)
+
+    def spin_until(condition, timeout_s):
+        end = time.monotonic() + timeout_s
+        while not condition() and time.monotonic() < end:
+            rclpy.spin_once(probe, timeout_sec=0.05)
+        return condition()
+
+    def mode():
+        return {kv.key: kv.value for kv in statuses[-1].values}['mode'] if statuses else None
+    try:
+        with Processes(tmp_path) as procs:
+            # the paper's ADMD on 2 waves forecasts after 40 s of bag time
+            replay = _start_pipeline(procs, tmp_path, 4.0, 400.0, record=False,
+                                     forecaster=('-p', 'method:=paper', '-p', 'niw:=2'),
+                                     compensator=('-p', 'max_forecast_age_s:=20.0'))
+            assert spin_until(lambda: mode() == 'preview', 120.0), procs.log('compensator')
+            forecaster = procs.procs['forecaster'][0]
+            forecaster.send_signal(signal.SIGKILL)
+            forecaster.wait(10)
+            killed = time.monotonic()
+            # 20 s of bag time at 4x: reactive after at most 5 s, plus a diagnostics period
+            assert spin_until(lambda: mode() == 'reactive', 30.0), procs.log('compensator')
+            switched = time.monotonic()
+            assert 'too old' in statuses[-1].message
+            spin_until(lambda: False, 3.0)
+            assert replay.poll() is None, procs.log('replay')
+            assert procs.stop('replay', signal.SIGTERM) == 0
+            assert procs.stop('compensator', signal.SIGTERM) == 0, procs.log('compensator')
+    finally:
+        probe.destroy_node()
+    assert 'Traceback' not in procs.log('compensator')
+    # commanding went on through the switch, at about 10 Hz of bag time (40 per wall second)
+    after = np.array([t for t in commands if t > killed])
+    assert after.size > 0 and after[-1] > switched + 2.0
+    assert np.max(np.diff(after)) < 1.0, np.max(np.diff(after))
+    values = {kv.key: kv.value for kv in statuses[-1].values}
+    assert int(values['switches_to_reactive']) >= 1 and values['limit_violations'] == '0'

@@ -58,6 +58,8 @@ from trajectory_msgs.msg import JointTrajectory
 NODE_NAME = 'heave_compensator'
 #: Modes of the controller (``mode`` in /diagnostics).
 PREVIEW, REACTIVE = 'preview', 'reactive'
+#: Most control steps one timer callback takes to catch up with a late timer.
+MAX_CATCH_UP = 10
 #: Rejection reasons of a forecast or band message.
 FORECAST_REJECTIONS = ('nonfinite', 'time_order', 'malformed')
 #: Rejection reasons of an odometry message.
@@ -290,6 +292,8 @@ class HeaveCompensatorNode(LifecycleNode):
     def _configure(self):
         c = self._config()
         self.dt = 1.0 / c['rate_hz']
+        self._dt_ns = int(round(self.dt * NS))
+        self._wait_ns = int(round(c['measurement_wait_s'] * NS))
         self.point = (c['point_x_m'], c['point_y_m'])
         self.compensator = HeaveCompensator(
             self.dt, c['horizon_s'], c['stroke_m'], c['max_velocity_m_s'],
@@ -301,11 +305,12 @@ class HeaveCompensatorNode(LifecycleNode):
         self.mode, self.why_reactive = REACTIVE, 'no forecast yet'
         self.counts = {'commands': 0, 'odometry': 0, 'forecasts': 0, 'bands': 0,
                        'preview_steps': 0, 'reactive_steps': 0, 'switches_to_reactive': 0,
-                       'missed_ticks': 0, 'limit_violations': 0, 'internal_errors': 0}
+                       'late_steps': 0, 'missed_ticks': 0,
+                       'limit_violations': 0, 'internal_errors': 0}
         self.rejected = {('forecast', r): 0 for r in FORECAST_REJECTIONS}
         self.rejected.update({('odometry', r): 0 for r in ODOMETRY_REJECTIONS})
         self.latency = LatencyLog()       # MPC step and whole tick [s]
-        self._last_tick_ns = None
+        self._next_tick_ns = None
         self._last_odometry_wall = None
         self._started_wall = time.monotonic()
         self.pub_command = self.create_lifecycle_publisher(
@@ -321,7 +326,7 @@ class HeaveCompensatorNode(LifecycleNode):
     def on_activate(self, state):
         """Subscribe, start the control timer (node clock) and /diagnostics (steady clock)."""
         c = self._config()
-        self._last_tick_ns = None        # an inactive spell is not a missed tick
+        self._next_tick_ns = None        # an inactive spell is not a missed tick
         forecast_qos = qos_profile(c['forecast_qos'], c['qos_depth'])
         self._active_subscriptions = [
             self.create_subscription(Odometry, c['odometry_topic'], self.on_odometry,
@@ -406,6 +411,9 @@ class HeaveCompensatorNode(LifecycleNode):
                                                                    self.point)))
             self.counts['odometry'] += 1
             self._last_odometry_wall = time.monotonic()
+            due = self._next_tick_ns
+            if due is not None and due <= stamp <= self.now_ns() + self._dt_ns:
+                self._step_until(stamp)      # the measurement of a due instant is in
         except Exception as error:  # never let one message kill the node
             self._internal_error('odometry', error)
 
@@ -458,52 +466,71 @@ class HeaveCompensatorNode(LifecycleNode):
         return self.get_clock().now().nanoseconds
 
     def on_tick(self):
-        """One control step: choose the mode, step the MPC, publish the command."""
+        """Step the instants whose measurement is ``measurement_wait_s`` late (timer)."""
         if self.compensator is None or self.measurement is None:
             return
-        started = time.perf_counter()
         try:
-            now_ns = self.now_ns()
-            self._count_missed_ticks(now_ns)
-            c = self._config()
-            source = self.preview_source
-            why = source.usable(now_ns, c['horizon_s'], c['max_forecast_age_s'])
-            preview = lower = upper = None
-            if why is None:
-                stamp_ns, measured = self.measurement
-                preview, lower, upper = preview_at(source.forecast, now_ns / NS,
-                                                   self.compensator.leads_s, measured,
-                                                   stamp_ns / NS, c['anchor_s'])
-                if not c['use_band']:
-                    lower = upper = None
-            self._set_mode(PREVIEW if why is None else REACTIVE, why)
-            stepped = time.perf_counter()
-            position, velocity, acceleration = self.compensator.step(
-                self.measurement[1], preview=preview, lower=lower, upper=upper)
-            step_s = time.perf_counter() - stepped
-            if not np.all(np.isfinite((position, velocity, acceleration))):
-                raise ValueError(f'non-finite command {(position, velocity, acceleration)}')
-            self._check_limits(position, velocity, acceleration, c)
-            command = JointState(name=[JOINT], position=[float(position)],
-                                 velocity=[float(velocity)], effort=[float(acceleration)])
-            acts_ns = now_ns + int(round(self.dt * NS))    # the position is for the next dt
-            command.header.stamp = Time(sec=acts_ns // NS, nanosec=acts_ns % NS)
-            self.pub_command.publish(command)
-            self.counts['commands'] += 1
-            self.counts[f'{self.mode}_steps'] += 1
-            self.latency.record(step_s, time.perf_counter() - started)
+            self._step_until(self.now_ns() - self._wait_ns)
         except Exception as error:  # the next tick tries again
             self._internal_error('tick', error)
 
-    def _count_missed_ticks(self, now_ns):
-        """Count the control instants the timer skipped (a late executor, a loaded host)."""
-        last, self._last_tick_ns = self._last_tick_ns, now_ns
-        if last is not None and now_ns > last:
-            missed = int(round((now_ns - last) / NS / self.dt)) - 1
-            if missed > 0:
-                self.counts['missed_ticks'] += missed
-                self._events.warn('missed', f'{missed} control ticks missed before '
-                                  f'{now_ns / NS:.2f} s (the executor was late)')
+    def _step_until(self, until_ns):
+        """Step the MPC at every control instant up to ``until_ns`` not yet stepped."""
+        c = self._config()
+        for instant_ns in self._due_instants(until_ns):
+            self._step_at(instant_ns, c)
+
+    def _due_instants(self, until_ns):
+        """
+        Return the control instants [ns] up to ``until_ns`` not yet stepped.
+
+        The instants are the multiples of ``1 / rate_hz`` on the node clock: the MPC models
+        one step per ``dt``, so steps a late executor (a loaded host) owes are caught up, up
+        to :data:`MAX_CATCH_UP`; a longer silence, or time going back as far, starts again
+        at the next instant and counts the instants lost as ``missed_ticks``.
+        """
+        due, step = self._next_tick_ns, self._dt_ns
+        if due is None or abs(until_ns - due) >= MAX_CATCH_UP * step:
+            if due is not None and until_ns > due:
+                lost = (until_ns - due) // step
+                self.counts['missed_ticks'] += lost
+                self._events.warn('missed', f'{lost} control instants lost before '
+                                  f'{until_ns / NS:.2f} s (the executor was late)')
+            due = -(-until_ns // step) * step           # the next multiple of dt
+        instants = list(range(due, until_ns + 1, step))
+        self.counts['late_steps'] += max(len(instants) - 1, 0)
+        self._next_tick_ns = due + len(instants) * step
+        return instants
+
+    def _step_at(self, instant_ns, c):
+        """Choose the mode, step the MPC and publish the command of one control instant."""
+        started = time.perf_counter()
+        source = self.preview_source
+        why = source.usable(instant_ns, c['horizon_s'], c['max_forecast_age_s'])
+        preview = lower = upper = None
+        if why is None:
+            stamp_ns, measured = self.measurement
+            preview, lower, upper = preview_at(source.forecast, instant_ns / NS,
+                                               self.compensator.leads_s, measured,
+                                               stamp_ns / NS, c['anchor_s'])
+            if not c['use_band']:
+                lower = upper = None
+        self._set_mode(PREVIEW if why is None else REACTIVE, why)
+        stepped = time.perf_counter()
+        position, velocity, acceleration = self.compensator.step(
+            self.measurement[1], preview=preview, lower=lower, upper=upper)
+        step_s = time.perf_counter() - stepped
+        if not np.all(np.isfinite((position, velocity, acceleration))):
+            raise ValueError(f'non-finite command {(position, velocity, acceleration)}')
+        self._check_limits(position, velocity, acceleration, c)
+        command = JointState(name=[JOINT], position=[float(position)],
+                             velocity=[float(velocity)], effort=[float(acceleration)])
+        acts_ns = instant_ns + self._dt_ns        # the position is for the next dt
+        command.header.stamp = Time(sec=acts_ns // NS, nanosec=acts_ns % NS)
+        self.pub_command.publish(command)
+        self.counts['commands'] += 1
+        self.counts[f'{self.mode}_steps'] += 1
+        self.latency.record(step_s, time.perf_counter() - started)
 
     def _set_mode(self, mode, why):
         if mode != self.mode:
