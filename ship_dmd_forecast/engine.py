@@ -48,8 +48,9 @@ from ship_dmd_forecast.auto import AutoForecaster
 from ship_dmd_forecast.config import complete, max_gap_s, restarts, validate
 from ship_dmd_forecast.encounter import EncounterPeriodEstimator
 from ship_dmd_forecast.grid import GridResampler
-from ship_dmd_forecast.health import (counter_values, ERROR, fault_problems, fmt, HealthReport,
-                                      InputLog, LatencyLog, OK, WARN)
+from ship_dmd_forecast.health import (climatological_leads, counter_values, ERROR,
+                                      fault_problems, fmt, HealthReport, InputLog, LatencyLog,
+                                      OK, WARN)
 from ship_dmd_forecast.messages import NS
 from ship_dmd_forecast.quiescence import report as quiescence_report
 from ship_dmd_forecast.selection_worker import (finite_modes, PARENT_CHECK_S,
@@ -236,6 +237,7 @@ class ForecastEngine:
         self._job = None                  # auto: the pending selection job
         self._due = None                  # auto: (segment, window) a new job should start on
         self._modes_table = None          # auto: the last modal table computed
+        self._history_rows = 0            # grid rows the last published forecast rests on
         self._modes_fitted_at = None      # its model's fit time (monotonic) [s]
         self._modes_cost = 0.0            # CPU time it took [s]
         waves_pending = int(math.ceil(c['now'] / c['refit_every'])) + 1
@@ -544,6 +546,7 @@ class ForecastEngine:
             # too few backtests for the level: the forecast goes out, the band does not
             lower = upper = None
         self.last_error, self._selection_error = self._selection_error, None
+        self._history_rows = window.shape[0]
         training = window[-self.config['samples_per_wave'] * self.config['niw']:] \
             if self.config['method'] == 'paper' else window
         self.skill.add(self.grid.rows, values, self.grid.segment, baseline=training.mean(axis=0),
@@ -615,8 +618,12 @@ class ForecastEngine:
         ]
         values = counter_values(self.published, self.latency_summary(), self.grid,
                                 self.encounter_period, failures, self.skill)
-        values += [('method', self.config['method']), ('choice', self.choice)]
+        waves = self._history_rows / self.config['samples_per_wave']
+        values += [('method', self.config['method']), ('choice', self.choice),
+                   ('history_waves', f'{waves:.1f}')]
         if self.config['method'] == 'auto':
+            values.append(('band_climatological', climatological_leads(
+                self.model, self.steps, self.names, self.grid.dt)))
             age = (None if self._modes_fitted_at is None
                    else time.monotonic() - self._modes_fitted_at)
             values += [('modes_age_s', fmt(age)),

@@ -178,6 +178,41 @@ def fault_problems(grid, reported, minimum_rows, last_error, internal_errors):
     return problems
 
 
+def climatological_leads(model, steps, names, dt):
+    """
+    Say where the band of an ``auto`` model is the climatological band, per variable.
+
+    Parameters
+    ----------
+    model : AutoForecaster
+        The model in use (``'not fitted'`` before its first fit).
+    steps : int
+        Forecast samples.
+    names : sequence of str
+        Variable names of the forecast columns.
+    dt : float
+        Sample step [s].
+
+    Returns
+    -------
+    str
+        ``'none'``, or ``'name from L s'`` per variable whose band is climatological from
+        lead ``L`` [s] on (or at some leads only: ``'name at k of steps leads'``).
+
+    """
+    try:
+        climatological = model.climatological(steps)
+    except ValueError:
+        return 'not fitted'
+    parts = []
+    for name, where in zip(names, climatological.T):
+        if where.all() or (where.any() and where[np.argmax(where):].all()):
+            parts.append(f'{name} from {(np.argmax(where) + 1) * dt:.1f} s')
+        elif where.any():
+            parts.append(f'{name} at {np.count_nonzero(where)} of {steps} leads')
+    return ', '.join(parts) or 'none'
+
+
 def counter_values(published, latency, grid, encounter_period, failures, skill):
     """
     Return the key-value pairs of the counters, latencies and live skill, in publishing order.

@@ -209,6 +209,34 @@ def test_auto_method_forecasts_with_a_band_and_reports_coverage():
     assert float(report['skill_nrmse_now_1']) < float(report['baseline_nrmse_now_1'])
 
 
+def test_auto_bands_from_the_first_forecast_and_the_history_they_rest_on():
+    """The first ``auto`` forecast (minimum history) has a finite band; diagnostics say why."""
+    engine = make(method='auto', history_waves=16, now=4, interval_level=0.9)
+    results = []
+    items = messages(0.0, 60.0, 2.0)
+    for k, item in enumerate(items):
+        feed(engine, [item], results)
+        if results:
+            break
+    first = results[0]
+    assert first.lower is not None and first.upper is not None
+    assert np.all(np.isfinite(first.lower)) and np.all(np.isfinite(first.upper))
+    assert np.all(first.lower <= first.values) and np.all(first.values <= first.upper)
+    report = values(engine.status())
+    rows = round((first.stamp_ns - first.first_stamp_ns) / (first.dt * NS)) + 1
+    assert float(report['history_waves']) == pytest.approx(rows / 32, abs=0.05)
+    assert rows >= engine.minimum_rows and float(report['history_waves']) < 16
+    # where the model says its band is climatological, the report names those variables
+    where = engine.model.climatological(engine.steps)
+    named = report['band_climatological']
+    for name, column in zip(engine.names, where.T):
+        assert (name in named) == bool(column.any()), (name, named)
+    feed(engine, items[k + 1:], results)
+    assert len(results) >= 3
+    for result in results:
+        assert np.all(np.isfinite(result.lower)) and np.all(np.isfinite(result.upper))
+
+
 def test_auto_modal_table_failure_is_counted_and_reported(monkeypatch):
     """A selection job whose modal table fails still adopts its selection and says why."""
     from ship_dmd_forecast.auto import AutoForecaster
