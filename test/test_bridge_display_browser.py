@@ -147,12 +147,20 @@ def test_page_shows_named_elements_with_units_and_updates(chromium_path, served,
 
 
 def test_a_stale_forecast_greys_out_with_its_age(chromium_path, served):
-    """Beyond two encounter periods the plots turn grey and the age says STALE; and back."""
+    """Beyond two encounter periods the plots and the light turn grey with the age; and back."""
     server, clock = served
-    clock.now += 40.0       # inputs silent 40 s after the forecast origin: age 40 > 2 T_e
+    clock.now += 5.0        # the calm window counts from now: 12.5 s after the origin
     with Chromium(executable=chromium_path) as browser:
         browser.navigate(server.url)
         browser.wait_for('document.body.dataset.updates >= 1')
+        assert text(browser, '#next-window') == '7.5\xa0s'
+        clock.now += 35.0       # inputs silent 40 s after the forecast origin: age 40 > 2 T_e
+        updates = int(browser.evaluate('document.body.dataset.updates'))
+        browser.wait_for(f'document.body.dataset.updates > {updates + 1}')
+        assert text(browser, '#light') == 'stale (amber 40\xa0s ago)'
+        assert browser.evaluate('document.getElementById("light").className') == \
+            'light unknown'
+        assert text(browser, '#next-window') == 'now (began 27.5\xa0s ago)'
         assert browser.evaluate('document.getElementById("motions").classList'
                                 '.contains("stale")')
         assert re.fullmatch(r'STALE forecast, age 40\.0\xa0s \(stale after 32\xa0s\)',
@@ -166,6 +174,7 @@ def test_a_stale_forecast_greys_out_with_its_age(chromium_path, served):
         browser.wait_for(f'document.body.dataset.updates > {updates + 1}')
         assert not browser.evaluate('document.getElementById("motions").classList'
                                     '.contains("stale")')
+        assert text(browser, '#light') == 'amber'
         assert browser.evaluate('getComputedStyle(document.getElementById("plots")).filter') \
             == 'none'
         assert browser.evaluate('getComputedStyle(document.getElementById("forecast-age"))'
@@ -210,7 +219,7 @@ def test_live_replay_changes_the_page_and_gives_the_readme_screenshot(chromium_p
         assert url, procs.log('bridge_display')
         procs.start('replay', ros2_run('replay', str(ROOT / 'bags' / '5415m_short'), '--rate',
                                        '10', '--clock', '--wait-subscribers', '20'))
-        with Chromium(executable=chromium_path) as browser:
+        with Chromium(1280, 1000, executable=chromium_path) as browser:
             doms = []
             for _ in range(2):
                 browser.navigate(url)

@@ -109,6 +109,11 @@ def test_quiescence_keys_are_read_by_name_with_none_undefined():
     assert (q['state'], q['seconds_to_window'], q['p_next_window']) == ('amber', 7.5, 0.93)
     assert q['expected_start_s'] is None and q['p_window'] is None
     assert q['p_within'] == [0.1, 0.95, 1.0] and q['p_complete'] == [0.5, 0.91]
+    assert q['stale'] and q['age_s'] is None        # no input yet: no age, no light
+    state.encounter_period(16.0)
+    state.observe(20.0, {'roll': 0.0})
+    q = state.snapshot()['quiescence']
+    assert q['age_s'] == pytest.approx(8.0, abs=0.05) and not q['stale']
     state.quiescence(13.0, 3, 'unavailable: method paper', {'state': 'unavailable'})
     assert state.snapshot()['quiescence']['p_within'] == []
 

@@ -234,7 +234,7 @@ class DisplayState:
                 'forecast_stale': (self._forecast is None or age is None or stale_after is None
                                    or age > stale_after),
                 'variables': [self._variable(v, raw) for v in self.variables],
-                'quiescence': self._quiescence_view(now),
+                'quiescence': self._quiescence_view(now, stale_after),
                 'health': self._health_view(now, age),
             }
 
@@ -273,14 +273,18 @@ class DisplayState:
         turn = 2 * math.pi * self._factor[var.name]
         return turn * round((observed[-1][1] - forecast[0][1]) / turn)
 
-    def _quiescence_view(self, now):
+    def _quiescence_view(self, now, stale_after):
+        """Return the answer; its leads count from its origin, ``age_s`` before now."""
         q = self._quiescence
         if q is None:
-            return {'state': 'absent', 'message': 'no ~/quiescence received'}
+            return {'state': 'absent', 'message': 'no ~/quiescence received', 'stale': True}
         values = q['values']
         state = values.get('state') or q['message'].split(':')[0]
-        view = {'state': state, 'message': q['message'], 'age_s': _finite(now - q['arrival']),
-                'stamp_s': _finite(q['stamp'], TIME_DECIMALS)}
+        current = self._now_stamp(now)
+        age = None if current is None else max(0.0, current - q['stamp'])
+        view = {'state': state, 'message': q['message'], 'age_s': _finite(age),
+                'stamp_s': _finite(q['stamp'], TIME_DECIMALS),
+                'stale': age is None or stale_after is None or age > stale_after}
         for key in ('t_op_s', 'confidence', 'dt_s', 'horizon_s', 'p_window',
                     'expected_start_s', 'seconds_to_window', 'p_next_window', 'p_go_now'):
             view[key] = _number(values.get(key))

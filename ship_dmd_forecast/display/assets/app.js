@@ -112,8 +112,9 @@ function drawTimeline(canvas, q) {
     ctx.fillStyle = COLOURS.text; ctx.fillText(q.message || 'no calm-window forecast', 50, 20);
     return;
   }
-  const horizon = within.length * dt, confidence = q.confidence || 0.9;
-  const { X, Y } = axes(ctx, box, [0, horizon], [0, 1], '', 'p');
+  // leads count from the answer's origin, age_s before now: the strip starts that far back
+  const horizon = within.length * dt, confidence = q.confidence || 0.9, back = q.age_s || 0;
+  const { X, Y, top, h } = axes(ctx, box, [-back, horizon - back], [0, 1], '', 'p');
   const complete = q.p_complete || [], nOp = within.length - complete.length + 1;
   within.forEach((p, k) => {
     // go: an operation started here completes with the confidence; amber: in limits here
@@ -121,11 +122,14 @@ function drawTimeline(canvas, q) {
     const inWindow = complete.some((c, s) => c >= confidence && s <= k && k < s + nOp);
     ctx.fillStyle = startsWindow || inWindow ? COLOURS.go
       : (p !== null && p >= confidence ? COLOURS.amber : COLOURS.nogo);
-    ctx.fillRect(X(k * dt), Y(p || 0), Math.max(1, X((k + 1) * dt) - X(k * dt)), Y(0) - Y(p || 0));
+    const x0 = X(k * dt - back), x1 = X((k + 1) * dt - back);
+    ctx.fillRect(x0, Y(p || 0), Math.max(1, x1 - x0), Y(0) - Y(p || 0));
   });
   ctx.strokeStyle = COLOURS.observed; ctx.setLineDash([4, 3]); ctx.beginPath();
-  ctx.moveTo(X(0), Y(confidence)); ctx.lineTo(X(horizon), Y(confidence)); ctx.stroke();
-  ctx.setLineDash([]);
+  ctx.moveTo(X(-back), Y(confidence)); ctx.lineTo(X(horizon - back), Y(confidence));
+  ctx.stroke();
+  ctx.strokeStyle = COLOURS.now; ctx.beginPath();
+  ctx.moveTo(X(0), top); ctx.lineTo(X(0), top + h); ctx.stroke(); ctx.setLineDash([]);
 }
 
 function plotFor(v) {
@@ -161,14 +165,20 @@ function renderMotions(s) {
 }
 
 function renderCalm(q) {
-  const light = byId('light'), state = q.state;
-  light.className = 'light ' + (['go', 'amber', 'no-go'].includes(state) ? state : 'unknown');
-  setText('light', state === 'absent' ? 'no calm-window forecast' :
-    (['go', 'amber', 'no-go'].includes(state) ? state : 'unavailable'));
+  // a stale answer never shows a light: it says how old it is instead
+  const light = byId('light'), state = q.state, known = ['go', 'amber', 'no-go'].includes(state);
+  const stale = q.stale && state !== 'absent';
+  byId('calm').classList.toggle('stale', stale);
+  light.className = 'light ' + (known && !stale ? state : 'unknown');
+  setText('light', state === 'absent' ? 'no calm-window forecast'
+    : (stale ? 'stale (' + state + ' ' + fmt(q.age_s, 0, 's') + ' ago)'
+      : (known ? state : 'unavailable')));
   light.title = q.message || '';
-  const window = q.seconds_to_window;
+  // the topic counts from its origin; the page counts from now
+  const window = q.seconds_to_window, back = q.age_s || 0;
   setText('next-window', window === null || window === undefined ? 'none in the horizon'
-    : fmt(window, 1, 's'));
+    : (window - back >= 0 ? fmt(window - back, 1, 's') : 'now (began ' +
+      fmt(back - window, 1, 's') + ' ago)'));
   setText('next-probability', fmt(q.p_next_window, 2));
   setText('p-window', fmt(q.p_window, 2));
   setText('t-op', fmt(q.t_op_s, 1, 's'));
