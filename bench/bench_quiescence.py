@@ -20,16 +20,19 @@ Skill: Brier score, Brier skill score against the climatological frequency of th
 each origin's own history (:func:`ship_dmd_forecast.quiescence.climatology`), and against the
 same forecaster's marginal bands drawn independently per lead (named baseline: joint paths
 against no correlation between leads); reliability in 10 bins (the largest gap in a bin of at
-least 20 windows); POD / FAR / CSI at probability 0.5; operable time: an operation of T_op
-started when P >= confidence (0.9) against wait-and-see (start when the last T_op were calm),
-counted as successful and failed starts per hour of record.
+least 20 windows, and the bins whose gap sampling does not explain); POD / FAR / CSI at
+probability 0.5; operable time: an operation of T_op started when P >= 0.5, 0.7, 0.9 against
+wait-and-see (start when the last T_op were calm), as the percentages of decision instants
+with a successful start and with a failed one.
 
 Held out: every bag except the development windows (5415m_course_keeping origins before
-wave 160, looked at while writing this), and a fresh 5415M record (another simulator seed,
-``--fresh-seed``). Usage: ``python bench/bench_quiescence.py [--bags NAME ...] [--paths 200]
-[--spacing 0.5] [--fresh-seed 7] [--fresh-duration 3600] [--figure docs/quiescence/x.png]``.
+wave 160, looked at while writing this), and fresh records simulated with another seed
+(``--fresh BAG:SEED:SECONDS``, default a 3600 s 5415M course keeping and a 600 s KCS irregular
+sea, seed 7). Usage: ``python bench/bench_quiescence.py [--bags NAME ...] [--paths 200]
+[--spacing 0.5] [--fresh BAG:SEED:SECONDS ...] [--figure docs/quiescence/x.png]``.
 """
 import argparse
+import math
 import os
 import pathlib
 import sys
@@ -59,6 +62,10 @@ RESELECT_EVERY = 8
 #: Origins of 5415m_course_keeping before this wave were looked at during development.
 DEVELOPMENT_WAVES = 160
 CONFIDENCE = 0.9
+#: Fresh records: bag of make_bags, simulator seed, duration [s].
+FRESH = ('5415m_course_keeping:7:3600', 'kcs_irregular:7:600')
+#: Confidences of the go policy in the operable-time comparison.
+CONFIDENCES = (0.5, 0.7, 0.9)
 PROBABILITY_YES = 0.5
 BINS = 10
 MIN_BIN = 20
@@ -154,7 +161,7 @@ def run_record(label, values, dt, names, args, first_origin_wave=0, last_origin_
     print(f'{label}: {len(origins)} origins, dt {dt:.4f} s, history {history_samples // wave} '
           f'waves, {seconds:.0f} s', flush=True)
     return {name: {k: np.asarray(v, dtype=float) for k, v in row.items()}
-            for name, row in out.items()}, len(origins) * spacing * dt
+            for name, row in out.items()}
 
 
 def brier(p, seen):
@@ -173,6 +180,26 @@ def reliability(p, seen):
     return rows
 
 
+def beyond_noise(bins):
+    """
+    Return the bins of at least 20 windows that sampling does not explain.
+
+    Their mean probability is outside the 95 % Wilson interval of their observed frequency
+    (windows taken as independent; neighbouring origins are not, so this is lenient).
+    """
+    z = 1.959963984540054
+    out = []
+    for mean, frequency, count in bins:
+        if count < MIN_BIN:
+            continue
+        centre = (frequency + z * z / (2 * count)) / (1 + z * z / count)
+        half = z * math.sqrt(frequency * (1 - frequency) / count + z * z / (4 * count * count)) \
+            / (1 + z * z / count)
+        if abs(mean - centre) > half:
+            out.append((mean, frequency, count))
+    return out
+
+
 def categorical(p, seen):
     """Return POD, FAR and CSI of "yes when p >= 0.5" (None where undefined)."""
     yes = p >= PROBABILITY_YES
@@ -185,9 +212,23 @@ def categorical(p, seen):
         ratio(hits, hits + misses + false)
 
 
-def summarise(label, results, record_s, figure_rows):
+def operable(p, seen, wait):
+    """
+    Return, in words, the go decisions of the forecast and of wait-and-see.
+
+    At every origin a policy starts the operation or not; a start succeeds when the realised
+    motions stay within the limits for T_op. Percentages are of the decision instants:
+    operable time used (go and success) and failed starts (go and failure).
+    """
+    def pair(go):
+        return f'{100 * np.mean(go & seen):.1f} % ok / {100 * np.mean(go & ~seen):.1f} % failed'
+    by_confidence = ', '.join(f'P>={c:g} {pair(p >= c)}' for c in CONFIDENCES)
+    return (f'go: {by_confidence}; wait-and-see {pair(wait)}; '
+            f'operable {100 * np.mean(seen):.1f} %')
+
+
+def summarise(label, results, figure_rows, pooled):
     """Print the skill of one record and keep its reliability rows for the figure."""
-    hours = record_s / 3600.0
     for name, row in results.items():
         seen = row['seen'].astype(bool)
         usable = np.array([c is not None and np.isfinite(c) for c in row['clim']])
@@ -201,7 +242,9 @@ def summarise(label, results, record_s, figure_rows):
         bss_indep = 1 - bs_indep / bs_clim if bs_clim > 0 else float('nan')
         bins = reliability(p, s)
         gaps = [abs(m - f) for m, f, c in bins if c >= MIN_BIN]
-        worst = f'{max(gaps):.3f} ({len(gaps)} bins >= {MIN_BIN})' if gaps else 'no bin >= 20'
+        worst = (f'{max(gaps):.3f} ({len(gaps)} bins >= {MIN_BIN}, '
+                 f'{sum(g > 0.1 for g in gaps)} beyond 0.1, {len(beyond_noise(bins))} beyond '
+                 f'the 95 % binomial interval)' if gaps else 'no bin >= 20')
         pod, far, csi = categorical(p, s)
         line = (f'  {label} | {name} | n {s.size} | base {s.mean():.3f} | BS {bs:.4f} | '
                 f'clim {bs_clim:.4f} | BSS {bss:+.3f} | indep-lead BSS {bss_indep:+.3f} | '
@@ -210,13 +253,12 @@ def summarise(label, results, record_s, figure_rows):
             fmt = (lambda v: 'n/a' if v is None else f'{v:.3f}')  # noqa: E731
             line += f' | POD {fmt(pod)} FAR {fmt(far)} CSI {fmt(csi)}'
         else:
-            go = row['p'][usable] >= CONFIDENCE
-            wait = row['persist'][usable].astype(bool)
-            line += (f' | starts/h forecast {np.sum(go & s) / hours:.1f} ok '
-                     f'{np.sum(go & ~s) / hours:.1f} failed, wait-and-see '
-                     f'{np.sum(wait & s) / hours:.1f} ok {np.sum(wait & ~s) / hours:.1f} failed')
+            line += ' | ' + operable(p, s, row['persist'][usable].astype(bool))
         print(line, flush=True)
+        print('      bins (p -> observed, n): ' + ', '.join(
+            f'{m:.2f}->{f:.2f} ({c})' for m, f, c in bins), flush=True)
         figure_rows.setdefault(name, []).append((label, bins))
+        pooled.setdefault(name, []).append((p, s))
 
 
 def figure(figure_rows, path):
@@ -243,13 +285,13 @@ def figure(figure_rows, path):
     print(f'figure: {path}')
 
 
-def fresh_record(seed, duration_s):
-    """Simulate a fresh 5415M course-keeping bag with another seed; return its grid."""
+def fresh_record(name, seed, duration_s):
+    """Simulate bag ``name`` afresh with another seed and length; return its path."""
     from ship_dmd_forecast.bagio.make_bags import make_bags
     out = pathlib.Path(tempfile.mkdtemp(prefix='quiescence_fresh_'))
-    make_bags(out, names=['5415m_course_keeping'], seed=seed, duration_s=duration_s,
+    make_bags(out, names=[name], seed=seed, duration_s=duration_s,
               log=lambda line: print(f'fresh record: {line}', flush=True))
-    return out / '5415m_course_keeping'
+    return out / name
 
 
 def load(path, case):
@@ -266,8 +308,7 @@ def main(argv=None):
     parser.add_argument('--paths', type=int, default=200)
     parser.add_argument('--spacing', type=float, default=0.5, help='origin spacing [waves]')
     parser.add_argument('--seed', type=int, default=1)
-    parser.add_argument('--fresh-seed', type=int, default=7)
-    parser.add_argument('--fresh-duration', type=float, default=3600.0)
+    parser.add_argument('--fresh', nargs='*', default=FRESH, help='BAG:SEED:SECONDS')
     parser.add_argument('--development', action='store_true',
                         help='only the development windows of 5415m_course_keeping')
     parser.add_argument('--figure', type=pathlib.Path,
@@ -275,7 +316,7 @@ def main(argv=None):
     args = parser.parse_args(argv)
     print(f'{time.strftime("%Y-%m-%d %H:%M")} load {os.getloadavg()[0]:.1f} '
           f'paths {args.paths} spacing {args.spacing} waves', flush=True)
-    figure_rows = {}
+    figure_rows, pooled = {}, {}
     records = [(name, ROOT / 'bags' / name, name.split('_')[0]) for name in args.bags]
     if args.development:
         records = [('5415m_course_keeping', ROOT / 'bags' / '5415m_course_keeping', '5415m')]
@@ -283,13 +324,24 @@ def main(argv=None):
         values, dt, names = load(path, case)
         window = ((0, DEVELOPMENT_WAVES) if args.development else
                   (DEVELOPMENT_WAVES, None) if label == '5415m_course_keeping' else (0, None))
-        results, seconds = run_record(label, values, dt, names, args, *window)
-        summarise(label, results, seconds, figure_rows)
-    if not args.development and args.fresh_seed >= 0:
-        values, dt, names = load(fresh_record(args.fresh_seed, args.fresh_duration), '5415m')
-        label = f'5415m fresh seed {args.fresh_seed}'
-        results, seconds = run_record(label, values, dt, names, args)
-        summarise(label, results, seconds, figure_rows)
+        summarise(label, run_record(label, values, dt, names, args, *window), figure_rows,
+                  pooled)
+    for spec in [] if args.development else args.fresh:
+        name, seed, seconds = spec.split(':')
+        values, dt, names = load(fresh_record(name, int(seed), float(seconds)),
+                                 name.split('_')[0])
+        label = f'{name} fresh seed {seed}'
+        summarise(label, run_record(label, values, dt, names, args), figure_rows, pooled)
+    for name, parts in pooled.items():
+        p, seen = (np.concatenate(a) for a in zip(*parts))
+        bins = reliability(p, seen)
+        gaps = [abs(m - f) for m, f, c in bins if c >= MIN_BIN]
+        print(f'  all records | {name} | n {p.size} | reliability max gap '
+              f'{max(gaps) if gaps else float("nan"):.3f}, {sum(g > 0.1 for g in gaps)} of '
+              f'{len(gaps)} bins beyond 0.1, {len(beyond_noise(bins))} beyond the 95 % '
+              f'binomial interval | bins: ' + ', '.join(
+                  f'{m:.2f}->{f:.2f} ({c})' for m, f, c in bins))
+        figure_rows[name].append(('all records', bins))
     print(f'{time.strftime("%Y-%m-%d %H:%M")} load {os.getloadavg()[0]:.1f}')
     if figure_rows:
         figure(figure_rows, args.figure)
