@@ -14,6 +14,7 @@ selection and calibration. Usage::
     model = AutoForecaster(samples_per_wave=32, now=4).fit(snapshots, dt)
     forecast = model.forecast(128)
     lo, hi = model.interval(128, level=0.9)
+    paths = model.sample_paths(128, 200, seed=1)          # (200, 128, n) joint scenarios
 
 The parts live in :mod:`ship_dmd_forecast.auto_selection` (candidates, backtests, selection
 and combination), :mod:`ship_dmd_forecast.auto_calibration` (conformal intervals, recency
@@ -38,6 +39,15 @@ measurement and command in ``docs/decisions/auto.md``:
   scores, recency weights with an 8-wave half-life (``#intervals``, ``#recency-weights``).
 * Refit keeps the selection and calibration and costs a few VAR fits (``#refit``); held-out
   skill against the VAR baseline is in ``#held-out-check``.
+* Fit for a controller from the minimum history on (:mod:`ship_dmd_forecast.auto_climatology`,
+  ``#short-history``): hand-overs between models are blended over the lead; the naive
+  forecast, and where no backtest calibrates a band the forecast, is the climatology of the
+  last 64 waves anchored on the last observation (a stationary variable tends to its mean, a
+  drifting one, a position, keeps its last value); no forecast step exceeds 3x the largest
+  step of the last 8 waves; the band never exceeds the climatological band and is never
+  infinite.
+* :meth:`AutoForecaster.sample_paths` draws joint scenarios: a Gaussian multiplier bootstrap
+  of the backtest error paths, scaled to the 90 % band (``#scenario-paths``).
 * Deterministic: the same history gives the same forecast bit for bit.
 """
 import numpy as np
@@ -131,6 +141,11 @@ class AutoForecaster:
         the horizon (:func:`free_growth`) in its final fit (NaN for a candidate that the
         chosen forecaster does not use); a forecast whose growth exceeds
         :data:`MAX_GROWTH` is damped (:func:`damped`).
+    error_paths : ndarray, shape (J, steps, n)
+        After :meth:`fit`: the forecaster's backtest residuals (truth minus forecast) from
+        the calibration origins, NaN where the truth lies beyond the history.
+    error_origins : ndarray of int, shape (J,)
+        After :meth:`fit`: those origins (samples known to the model), descending.
 
     """
 
@@ -490,6 +505,10 @@ class AutoForecaster:
             error = self.backtest_error[c, wave, variables].mean()
             parts.append(f'{name} for variables {", ".join(map(str, variables))} (backtest '
                          f'mean square error {error:.3f} relative to the naive forecast)')
+        leads = slice(wave * self.samples_per_wave, (wave + 1) * self.samples_per_wave)
+        if np.any(self._climate_weight[leads] > 0):
+            parts.append('handing over to the climatological forecast (no backtest '
+                         'calibrates a band)')
         return f'wave {wave + 1}: ' + '; '.join(parts)
 
     def _fitted(self):

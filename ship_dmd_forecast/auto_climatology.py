@@ -37,9 +37,9 @@ MAX_STEP_RATIO = 3.0
 STEP_WAVES = 8
 #: Leads on either side, in 32nds of a wave, over which a hand-over is blended.
 BLEND_LEADS = 8
-#: Waves of recent history that define the climatology (all of it if shorter): recent enough
-#: to follow a changing sea or a growing motion, long enough for a steady band.
-CLIMATE_WAVES = 16
+#: Waves of recent history that define the climatology (all of it if shorter): the node's
+#: default history; a shorter window followed the sea faster but covered less.
+CLIMATE_WAVES = 64
 #: Fewest complete backtest error paths for :func:`scenario_paths` to use them; fewer: the
 #: history's own climatological error paths.
 MIN_ERROR_PATHS = 3

@@ -52,9 +52,11 @@ def test_sample_path_quantiles_match_the_interval(fitted):
     q05, q95 = np.quantile(paths, [0.05, 0.95], axis=0)
     assert np.all(np.abs(q05 - lo) <= 0.15 * width)
     assert np.all(np.abs(q95 - hi) <= 0.15 * width)
-    # centred on the point forecast
-    np.testing.assert_allclose(np.median(paths, axis=0), fitted.forecast(steps),
-                               atol=0.1 * width.max())
+    # centred on the band (on the point forecast where the band is not climatological)
+    np.testing.assert_allclose(np.median(paths, axis=0), (lo + hi) / 2, atol=0.05 * width.max())
+    free = ~fitted.climatological(steps)
+    assert free.any()
+    np.testing.assert_allclose(((lo + hi) / 2)[free], fitted.forecast(steps)[free], atol=1e-12)
 
 
 def test_sample_path_correlations_are_those_of_the_backtest_errors(fitted):
@@ -97,8 +99,8 @@ def largest_recent_step(history):
 
 
 def climatological_band(history, drifting, steps, level=0.9):
-    """Return the level quantile of |x - mean| (h-step changes if drifting), 16 waves."""
-    recent = history[-16 * SPW:]
+    """Return the level quantile of |x - mean| (h-step changes if drifting), 64 waves."""
+    recent = history[-64 * SPW:]
     band = np.empty((steps, history.shape[1]))
     for v in range(history.shape[1]):
         for h in range(1, steps + 1):
@@ -111,7 +113,7 @@ def climatological_band(history, drifting, steps, level=0.9):
     return band
 
 
-@pytest.mark.parametrize('extra_waves', [0, 1, 3, 6, 14, 30])
+@pytest.mark.parametrize('extra_waves', [0, 1, 3, 6, 14, 30, 70])
 def test_steps_are_bounded_and_bands_are_finite_and_climatological_at_most(extra_waves):
     model = AutoForecaster(samples_per_wave=SPW, now=4)
     x = with_drift(4000, seed=60 + extra_waves)
@@ -141,12 +143,12 @@ def test_steps_are_bounded_and_bands_are_finite_and_climatological_at_most(extra
 
 def test_without_calibrated_band_the_forecast_is_the_climatological_one():
     # at the minimum history the last horizon wave has no backtest: the forecast there is
-    # the mean of the last 16 waves plus their autocorrelation times the last deviation
+    # the history's mean plus its autocorrelation times the last deviation
     model = AutoForecaster(samples_per_wave=SPW, now=4)
     x = coupled(model.minimum_samples, seed=71)
     model.fit(x, DT)
     assert model.climatological(model.steps)[-SPW:].all()
-    recent = x[-16 * SPW:]
+    recent = x
     forecast = model.forecast(model.steps)
     for v in range(2):
         centred = recent[:, v] - recent[:, v].mean()
