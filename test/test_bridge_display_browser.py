@@ -217,19 +217,22 @@ def test_live_replay_changes_the_page_and_gives_the_readme_screenshot(chromium_p
             url = found and found.group(1)
             time.sleep(0.2)
         assert url, procs.log('bridge_display')
-        procs.start('replay', ros2_run('replay', str(ROOT / 'bags' / '5415m_short'), '--rate',
+        replay = procs.start('replay', ros2_run('replay', str(ROOT / 'bags' / '5415m_short'), '--rate',
                                        '10', '--clock', '--wait-subscribers', '20'))
         with Chromium(1280, 1000, executable=chromium_path) as browser:
-            doms = []
+            doms, rolls = [], []
             for _ in range(2):
                 browser.navigate(url)
                 browser.wait_for('document.getElementById("plot-roll") && document'
                                  '.getElementById("plot-roll").textContent.includes("forecast")',
                                  timeout_s=120)
+                assert replay.poll() is None, 'the replay ended: nothing new to show'
                 doms.append(browser.evaluate('document.querySelector("main").outerHTML'))
+                rolls.append(text(browser, '#plot-roll .value'))    # 'now 4.12 deg, ...'
                 shown = text(browser, '#ship-time')
                 time.sleep(3.0)
             assert doms[0] != doms[1]
+            assert rolls[0].split(',')[0] != rolls[1].split(',')[0], rolls    # new observations
             assert re.fullmatch(r'ship time [0-9.]+\xa0s', shown)
             assert text(browser, '#health-status').startswith(('OK', 'WARN'))
             assert re.fullmatch(r'[0-9.]+\xa0s( \(estimate [0-9.]+\xa0s\))?',
