@@ -41,6 +41,8 @@ class _Handler(http.server.BaseHTTPRequestHandler):
     """One connection; ``self.server`` is the :class:`_Server` holding the display."""
 
     protocol_version = 'HTTP/1.1'
+    #: Socket timeout [s]: an idle connection, or a stream client that stops reading, is let go.
+    timeout = 10.0
     server_version = 'ship_dmd_forecast-bridge-display'
     sys_version = ''
 
