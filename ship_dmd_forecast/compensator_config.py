@@ -10,10 +10,10 @@ value read as the forecaster's do. The values of the 5415M case are in
 ``config/heave_compensator.yaml``; docs/heave_compensator.md explains each group.
 
 Which parameters can change at run time: the ones the controller reads at every step (the
-forecast age limit, the use of the band, the stale timeout). The ones that shape the QP
-(rate, horizon, point, limits, latency, lag) and the topics are read-only: the QP is built
-once (:class:`ship_dmd_forecast.control.HeaveCompensator`), and a changed limit would need a
-new one, which a running actuator should not get silently.
+forecast age limit, the preview's anchor, the use of the band, the stale timeout). The ones
+that shape the QP (rate, horizon, point, limits, latency, lag) and the topics are read-only:
+the QP is built once (:class:`ship_dmd_forecast.control.HeaveCompensator`), and a changed
+limit would need a new one, which a running actuator should not get silently.
 """
 from ship_dmd_forecast import config as contract
 from ship_dmd_forecast.config import EXECUTORS, QOS_CHOICES
@@ -39,8 +39,9 @@ def _topic(name, default, description, **kwargs):
 
 #: Every heave-compensator parameter, in declaration order.
 PARAMETERS = (
-    _positive('rate_hz', 10.0, 'Hz', 'control rate: one MPC step per timer tick (node clock, '
-              'sim time with use_sim_time)', read_only=True),
+    _positive('rate_hz', 10.0, 'Hz', 'control rate: one MPC step per control instant, the '
+              'multiples of 1 / rate_hz on the node clock (sim time with use_sim_time)',
+              read_only=True),
     _positive('horizon_s', 32.0, 's', 'MPC prediction horizon (steps = horizon_s * rate_hz)',
               read_only=True),
     _p('point_x_m', float, 0.0, 'm', 'compensated deck point, x forward of the odometry '
@@ -89,7 +90,8 @@ PARAMETERS = (
     _positive('diagnostics_period_s', 1.0, 's', 'period of /diagnostics (steady clock)',
               read_only=True),
     _p('executor', str, 'single_threaded', '', 'executor of main(): single_threaded or '
-       'events (rclpy.experimental.EventsExecutor)', choices=EXECUTORS, read_only=True),
+       'events (rclpy.experimental.EventsExecutor; in a check it fired a 10 Hz sim-time timer '
+       'at 14 Hz)', choices=EXECUTORS, read_only=True),
     _p('autostart', bool, True, '', 'configure and activate the lifecycle node at start-up '
        '(false: wait for change_state)', read_only=True),
 )

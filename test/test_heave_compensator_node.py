@@ -431,17 +431,26 @@ def test_sigint_and_sigterm_exit_0(tmp_path, sig):
     with Processes(tmp_path) as procs:
         procs.start('compensator', ros2_run('heave_compensator', '--ros-args', '--params-file',
                                             share('config', 'heave_compensator.yaml')))
-        _wait_for_log(procs, 'compensator', 'compensating point (-50, -8) m')
+        _wait_for_log(procs, 'compensator', 'compensating point (-56.8, 5.718) m')
         time.sleep(0.5)
         assert procs.stop('compensator', sig) == 0, procs.log('compensator')
     assert 'Traceback' not in procs.log('compensator')
 
 
 BAG_5415M = ROOT / 'bags' / '5415m_short'
-#: config/heave_compensator.yaml, as the offline run's HeaveCompensator settings.
-YAML_POINT = (-50.0, -8.0)
-YAML_SETTINGS = {'horizon_s': 32.0, 'stroke': 1.1, 'velocity': 1.5, 'acceleration': 1.0}
 DT = 0.1
+
+
+def _yaml_settings():
+    """Return the deck point and HeaveCompensator settings of config/heave_compensator.yaml."""
+    import yaml
+    text = (ROOT / 'config' / 'heave_compensator.yaml').read_text(encoding='utf-8')
+    c = yaml.safe_load(text)['heave_compensator']['ros__parameters']
+    assert c['rate_hz'] == 1 / DT
+    return (c['point_x_m'], c['point_y_m']), {
+        'horizon_s': c['horizon_s'], 'stroke': c['stroke_m'],
+        'velocity': c['max_velocity_m_s'], 'acceleration': c['max_acceleration_m_s2'],
+        'latency_s': c['latency_s'], 'actuator_lag_s': c['actuator_lag_s']}
 
 
 def _start_pipeline(procs, tmp_path, rate, duration, forecaster=(), compensator=(),
@@ -504,14 +513,14 @@ def _motion_arrays(msg):
     return msg.header.stamp.sec + msg.header.stamp.nanosec / NS, offsets, values
 
 
-def _plant():
+def _plant(point):
     """Return the bag's odometry times [s] and the deck point's vertical motion [m]."""
     from ship_dmd_forecast.bagio.reader import read_bag
     from ship_dmd_forecast.control import point_vertical_motion
     from ship_dmd_forecast.variables import extract
     odometry = read_bag(BAG_5415M)['odometry']
     heave, roll, pitch = extract(['heave', 'roll', 'pitch'], 'odometry', odometry.values).T
-    return odometry.stamps_ns / NS, point_vertical_motion(heave, roll, pitch, YAML_POINT)
+    return odometry.stamps_ns / NS, point_vertical_motion(heave, roll, pitch, point)
 
 
 def _rms(values):
@@ -526,7 +535,8 @@ def test_end_to_end_residual_matches_the_offline_closed_loop(tmp_path):
     on the same bag, on the node's timeline (first tick on, 10 Hz) and with the forecasts
     and bands the recorder received, each available from its arrival (the recorder's sim
     clock): the ratio RMS(residual) / RMS(point motion) over the run and over the part after
-    the first forecast, within 5 %.
+    the first forecast, within 5 %; and the node's residual series is nearer to the offline
+    preview run than to the offline run without preview.
     """
     from ship_dmd_forecast.control.closed_loop import (point_forecast, residual_from_commands,
                                                        simulate)
@@ -549,12 +559,14 @@ def test_end_to_end_residual_matches_the_offline_closed_loop(tmp_path):
     position = np.array([c.position[0] for c in commands])
     command = np.array([(c.position[0], c.velocity[0], c.effort[0]) for c in commands])
     assert np.all(np.isfinite(command))
-    assert np.all(np.abs(command) <= np.array([1.1, 1.5, 1.0]) * (1 + 1e-9))
+    point, settings = _yaml_settings()
+    limits = [settings[name] for name in ('stroke', 'velocity', 'acceleration')]
+    assert np.all(np.abs(command) <= np.array(limits) * (1 + 1e-9))
     # one command per control instant: late ticks are caught up, none lost
     np.testing.assert_allclose(np.diff(times), DT, atol=1e-6)
     assert len(forecasts) >= 4 and len(bands['lower']) >= 4, procs.log('forecaster')
 
-    plant_t, plant_z = _plant()
+    plant_t, plant_z = _plant(point)
     start = times[0] - DT                          # the first tick
     grid = start + DT * np.arange(int(round((times[-1] - start) / DT)) + 1)
     timeline = []
@@ -562,22 +574,33 @@ def test_end_to_end_residual_matches_the_offline_closed_loop(tmp_path):
         stamp, offsets, motions = _motion_arrays(msg)
         # available from its arrival; its leads re-counted from then (same instants)
         timeline.append(point_forecast(arrival - start, offsets + stamp - arrival, motions,
-                                       YAML_POINT, lower=bands['lower'].get(stamp),
+                                       point, lower=bands['lower'].get(stamp),
                                        upper=bands['upper'].get(stamp)))
     z = np.interp(grid, plant_t, plant_z)
-    offline = {'band': simulate(z, DT, YAML_SETTINGS, 'band', timeline, start=1)}
+    offline = {mode: simulate(z, DT, settings, mode, timeline, start=1)
+               for mode in ('band', 'reactive')}
     node_residual, node_ratio = residual_from_commands(times, position, plant_t, plant_z)
     nearest = np.round((times - start) / DT).astype(int)
     preview = times >= start + timeline[0].issue_time_s
-    for window in (slice(None), preview):
+    for label, window in (('run', slice(None)), ('after the first forecast', preview)):
         ours = _rms(node_residual[window]) / _rms(np.interp(times[window], plant_t, plant_z))
-        theirs = (_rms(offline['band']['residual'][nearest][window])
-                  / _rms(z[nearest][window]))
+        theirs, without = (_rms(offline[mode]['residual'][nearest][window])
+                           / _rms(z[nearest][window]) for mode in ('band', 'reactive'))
+        print(f'residual / motion RMS, {label}: node {ours:.4f}, offline band {theirs:.4f},'
+              f' offline reactive {without:.4f}')
         assert abs(ours - theirs) <= 0.05 * theirs, (ours, theirs)
-    assert node_ratio < 0.7                        # it compensates at all
-    # the preview gains little over none on this short a history (the offline runs differ
-    # by about 2 %), so the node's own account says that it stepped with the preview and
-    # band from the first forecast on: in preview at the end, never back to reactive
+    assert node_ratio < 0.8                        # it compensates at all
+
+    def distance(mode):
+        other = offline[mode]['residual'][nearest][preview]
+        return _rms(node_residual[preview] - other) / _rms(other)
+    # the stroke binds, so the preview matters (offline, 17 % less residual than without):
+    # the node's residual series follows the offline preview run, not the reactive one
+    band, reactive = distance('band'), distance('reactive')
+    print(f'RMS(node - offline) / RMS(offline) after the first forecast: band {band:.3f}, '
+          f'reactive {reactive:.3f}; {len(commands)} commands, {len(forecasts)} forecasts')
+    assert band < 0.5 * reactive, (band, reactive)
+    # and its own account: in preview with the band at the end, never back to reactive
     status = _recorded_status(tmp_path / 'out')
     assert status['mode'] == 'preview' and status['band_in_use'] == 'true', status
     assert status['switches_to_reactive'] == '0' and int(status['preview_steps']) > 500

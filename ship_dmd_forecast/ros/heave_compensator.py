@@ -4,12 +4,17 @@
 The ``heave_compensator`` node: an active heave compensator fed by the forecaster.
 
 A thin rclpy lifecycle shell over :class:`ship_dmd_forecast.control.HeaveCompensator` (a
-linear MPC, OSQP). Every ``1 / rate_hz`` of the node clock (bag time with ``use_sim_time``
-and a replayed ``/clock``) it takes the vertical motion of the deck point from the last
-odometry (:func:`ship_dmd_forecast.control.point_vertical_motion`), the point's preview
-from the last usable forecast and, with ``use_band``, its band, steps the MPC and publishes
-the command. Topics, message layout, parameters, modes and faults: docs/heave_compensator.md.
-The parameters are the contract of :mod:`ship_dmd_forecast.compensator_config`.
+linear MPC, OSQP). The control instants are the multiples of ``1 / rate_hz`` on the node
+clock (bag time with ``use_sim_time`` and a replayed ``/clock``). An instant is stepped when
+the odometry stamped at or after it arrives, so the MPC measures the point at the instant;
+when the odometry is late or lost, the timer steps it ``measurement_wait_s`` later with the
+last measurement, and instants a late executor owes are caught up (the MPC models one step
+per ``dt``; docs/decisions/heave-compensator-timing.md). A step takes the deck point's
+vertical motion (:func:`ship_dmd_forecast.control.point_vertical_motion`), the preview of
+the last usable forecast and, with ``use_band``, its band, the way the offline closed loop
+does (:func:`ship_dmd_forecast.control.closed_loop.preview_at`), and publishes the command.
+Topics, message layout, parameters, modes and faults: docs/heave_compensator.md; the
+parameters are the contract of :mod:`ship_dmd_forecast.compensator_config`.
 
 Lifecycle: as the forecaster (``configure`` builds the MPC and the publishers, ``activate``
 subscribes and starts the control timer and ``/diagnostics``, ``deactivate`` stops them and
@@ -20,7 +25,7 @@ Modes
 - ``preview``: the last accepted forecast holds heave, roll and pitch, its last observed
   sample is at most ``max_forecast_age_s`` old and it reaches the end of the horizon.
 - ``reactive``: otherwise (none yet, too old, the forecaster gone, a forecast without the
-  motions): the MPC steps without preview. The mode is decided at every tick, so the switch
+  motions): the MPC steps without preview. The mode is decided at every step, so the switch
   is immediate both ways.
 
 Faults: a forecast or band with NaN/inf, points of the wrong size or a ``time_from_start``
