@@ -385,6 +385,28 @@ def test_preview_is_anchored_to_the_measurement(ros_context):
         node.destroy_node()
 
 
+def test_lifecycle_transitions(ros_context):
+    """Unconfigured until configure; inactive keeps the MPC; cleanup drops it."""
+    node = HeaveCompensatorNode(parameter_overrides=[Parameter('autostart', value=False)])
+    try:
+        assert node.compensator is None
+        node.on_tick()                                   # nothing to step, no error
+        node.trigger_configure()
+        assert node.compensator is not None and not node._active_subscriptions
+        node.trigger_activate()
+        assert len(node._active_subscriptions) == 4 and len(node._active_timers) == 2
+        compensator = node.compensator
+        node.trigger_deactivate()
+        assert not node._active_subscriptions and not node._active_timers
+        assert node.compensator is compensator           # kept, with its state
+        node.trigger_activate()
+        node.trigger_deactivate()
+        node.trigger_cleanup()
+        assert node.compensator is None and node.counts['internal_errors'] == 0
+    finally:
+        node.destroy_node()
+
+
 def test_parameters_are_checked_with_reasons(ros_context):
     """Invalid values raise or are refused with the contract's reason; read-only stay."""
     with pytest.raises(ValueError, match='rate_hz must be a finite number > 0'):
@@ -422,6 +444,17 @@ def _wait_for_log(procs, name, text, timeout_s=90.0):
     while text not in procs.log(name) and time.monotonic() < deadline:
         time.sleep(0.2)
     assert text in procs.log(name), procs.log(name)
+
+
+def test_invalid_parameter_exits_2_with_the_reason(tmp_path):
+    """A bad value on the command line: one line on stderr and exit code 2."""
+    import subprocess
+    ros2_run, _, _ = _helpers()
+    result = subprocess.run(ros2_run('heave_compensator', '--ros-args', '-p', 'stroke_m:=-1.0'),
+                            capture_output=True, text=True, timeout=120)
+    assert result.returncode == 2, result.stderr
+    assert 'heave_compensator: invalid parameter: stroke_m must be a finite number > 0' in \
+        result.stderr
 
 
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])

@@ -47,13 +47,14 @@ from rclpy._rclpy_pybind11 import RCLError
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import InvalidParameterValueException
 from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from ship_dmd_forecast.compensator_config import JOINT, MOTIONS, PARAMETERS, SCHEMA, validate
 from ship_dmd_forecast.control import HeaveCompensator, point_vertical_motion
 from ship_dmd_forecast.control.closed_loop import point_forecast, preview_at
 from ship_dmd_forecast.executable import ros_session, run_main, spin
 from ship_dmd_forecast.health import ERROR, fmt, LatencyLog, OK, WARN
-from ship_dmd_forecast.messages import fields_from_cdr, NS
+from ship_dmd_forecast.messages import fields_from_cdr, fields_from_message, NS, stamp_ns
 # the forecaster's ROS plumbing of a contract: descriptors, QoS choices, throttled log
 from ship_dmd_forecast.ros.forecaster_node import (_EventLog, _make_executor, _with_range,
                                                    descriptor, qos_profile)
@@ -396,8 +397,12 @@ class HeaveCompensatorNode(LifecycleNode):
             return
         try:
             try:
-                stamp, fields = fields_from_cdr('odometry', raw)
-            except (ValueError, TypeError) as error:
+                decoded = fields_from_cdr('odometry', raw)
+                if decoded is None:     # another encapsulation: rclpy decodes it
+                    msg = deserialize_message(raw, Odometry)
+                    decoded = stamp_ns(msg), fields_from_message('odometry', msg)
+                stamp, fields = decoded
+            except (ValueError, TypeError, AttributeError) as error:
                 self._reject('odometry', 'malformed', str(error))
                 return
             reason = self._odometry.check(fields)
