@@ -289,7 +289,7 @@ class AutoForecaster:
         # forecast hands over to climatology (docs/decisions/auto.md#short-history)
         valid = valid[backtests]
         observed = truth[backtests] + valid * anchors[rows[1:], None]
-        scale, scores, cumulative = conformal_calibration(
+        _, scores, cumulative = conformal_calibration(
             valid * (observed - composed[1:]), valid, used[1:], spw, self.now)
         calibrated = np.isfinite(conformal_factor(scores, cumulative, self.level))
         self._climate_weight = no_skill_weight(np.repeat(calibrated, spw, axis=0),

@@ -1,0 +1,176 @@
+# Copyright 2026 ship_dmd_forecast contributors
+# SPDX-License-Identifier: Apache-2.0
+"""
+AutoForecaster as a controller sees it, at 12, 24 and 64 waves of history (issue 22).
+
+On random windows of 5415M bags (the same windows for every method), for heave, roll and
+pitch at each history length: the fraction of window-variables whose largest forecast step
+(from the last observation on) is at most 3x the largest step of the last 8 waves of
+history, the worst such ratio, the median over windows of the 90 % band at its widest lead
+over the climatological band ``2 x 1.645 x`` the history's standard deviation, the coverage
+of the 90 % band over the 4 waves after the window, and the median NRMSE at NOW 4 of auto and
+of the VAR baseline (:class:`ship_dmd_forecast.baselines.VAR`, the study's) in the same run.
+A second table gives the median over windows of the NRMSE averaged over all variables at
+NOW 1, 2 and 4 for both. Prints Markdown.
+
+Usage: ``python bench/bench_short_history.py [--windows 40] [--seed 7]
+[--bags 5415m_short_crested 5415m_course_keeping_noisy] [--histories 12 24 64]
+[--tree DIR] [--figure PNG]`` (``--tree``: import ``ship_dmd_forecast`` from another
+checkout, e.g. the code before a change, to compare on the same windows; ``--figure``: skill
+and coverage against the history length, needs matplotlib).
+"""
+import argparse
+import os
+import pathlib
+import sys
+
+# One BLAS thread, as in the node: small matrices, and threads only contend on 2 cores.
+os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+SAMPLES_PER_WAVE = 32
+NOW = 4
+NOWS = (1, 2, 4)
+LEVEL = 0.9
+#: Bag -> configuration name.
+BAGS = {'5415m_course_keeping': '5415m', '5415m_course_keeping_noisy': '5415m',
+        '5415m_short_crested': '5415m'}
+#: The variables reported one by one, and the step window in waves.
+REPORTED = ('heave', 'roll', 'pitch')
+STEP_WAVES = 8
+STEP_LIMIT = 3.0
+
+
+def arguments():
+    """Parse the command line."""
+    parser = argparse.ArgumentParser(description=__doc__.split('\n')[1])
+    parser.add_argument('--windows', type=int, default=40)
+    parser.add_argument('--seed', type=int, default=7)
+    parser.add_argument('--bags', nargs='+',
+                        default=['5415m_short_crested', '5415m_course_keeping_noisy'])
+    parser.add_argument('--histories', nargs='+', type=int, default=[12, 24, 64])
+    parser.add_argument('--tree', type=pathlib.Path, default=None)
+    parser.add_argument('--figure', type=pathlib.Path, default=None)
+    return parser.parse_args()
+
+
+def load(name):
+    """Return the grid values (T, n), the step [s] and the variable names of a bag."""
+    from ship_dmd_forecast.evaluation.cli import load_bag, read_config
+    config = read_config(ROOT / 'config' / f'{BAGS[name]}.yaml')
+    series = load_bag(ROOT / 'bags' / name, config)
+    return np.asarray(series.values, dtype=float), float(series.dt), list(series.names)
+
+
+def step_ratio(history, forecast):
+    """Largest forecast step from the last observation over the recent history's, (n,)."""
+    recent = np.abs(np.diff(history[-STEP_WAVES * SAMPLES_PER_WAVE - 1:], axis=0)).max(axis=0)
+    ahead = np.abs(np.diff(np.concatenate([history[-1:], forecast]), axis=0)).max(axis=0)
+    with np.errstate(divide='ignore', invalid='ignore'):
+        return np.where(recent > 0, ahead / recent, np.where(ahead > 0, np.inf, 1.0))
+
+
+def run(values, dt, waves, windows, seed):
+    """Score auto and the VAR on ``windows`` windows with ``waves`` of history."""
+    steps = NOW * SAMPLES_PER_WAVE
+    auto = AutoForecaster(SAMPLES_PER_WAVE, now=NOW, level=LEVEL)
+    length = max(auto.minimum_samples, waves * SAMPLES_PER_WAVE + auto.history)
+    rng = np.random.default_rng(seed + 1000 * waves)
+    ends = np.sort(rng.choice(np.arange(length, values.shape[0] - steps + 1), windows,
+                              replace=False))
+    out = {'step': [], 'band': [], 'inside': [], 'auto': [], 'var': []}
+    for end in ends:
+        history, truth = values[end - length:end], values[end:end + steps]
+        auto.fit(history, dt)
+        forecast = auto.forecast(steps)
+        lo, hi = auto.interval(steps, level=LEVEL)
+        out['step'].append(step_ratio(history, forecast))
+        with np.errstate(invalid='ignore'):
+            out['band'].append(np.max(hi - lo, axis=0) / (2 * 1.645 * history.std(axis=0)))
+        out['inside'].append(np.mean((truth >= lo) & (truth <= hi), axis=0))
+        var = VAR(nts=16, lag_stride=2, ridge=1e-6).fit(history, dt).forecast(steps)
+        out['auto'].append([nrmse(forecast[:now * SAMPLES_PER_WAVE],
+                                  truth[:now * SAMPLES_PER_WAVE]) for now in NOWS])
+        out['var'].append([nrmse(var[:now * SAMPLES_PER_WAVE], truth[:now * SAMPLES_PER_WAVE])
+                           for now in NOWS])
+    return {key: np.array(value) for key, value in out.items()}, length
+
+
+def main():
+    """Print the tables."""
+    args = arguments()
+    print(f'{args.windows} windows per bag and history, seed {args.seed}, bags '
+          f'{", ".join(args.bags)}; code from {args.tree or ROOT}\n')
+    rows, totals, summary = [], [], []
+    bags = [load(bag) for bag in args.bags]
+    names = bags[0][2]
+    for waves in args.histories:
+        cells = [run(values, dt, waves, args.windows, args.seed + b)
+                 for b, (values, dt, _) in enumerate(bags)]
+        scores = {key: np.concatenate([cell[0][key] for cell in cells]) for key in cells[0][0]}
+        length = cells[0][1]
+        pick = [names.index(name) for name in REPORTED]
+        step, band = scores['step'][:, pick], scores['band'][:, pick]
+        auto4, var4 = scores['auto'][:, -1][:, pick], scores['var'][:, -1][:, pick]
+
+        def triple(values, form):
+            return ' / '.join(format(v, form) for v in values)
+        rows.append(f'| {waves} waves ({length} samples) | '
+                    f'{triple(np.mean(step <= STEP_LIMIT, axis=0), ".3f")} | '
+                    f'{triple(step.max(axis=0), ".3g")} | '
+                    f'{triple(np.median(band, axis=0), ".3g")} | '
+                    f'{triple(scores["inside"][:, pick].mean(axis=0), ".3f")} | '
+                    f'{triple(np.median(auto4, axis=0), ".3f")} | '
+                    f'{triple(np.median(var4, axis=0), ".3f")} |')
+        summary.append((np.median(auto4, axis=0), np.median(var4, axis=0),
+                        scores['inside'][:, pick].mean(axis=0)))
+        mean_auto = np.median(scores['auto'].mean(axis=-1), axis=0)
+        mean_var = np.median(scores['var'].mean(axis=-1), axis=0)
+        totals.append(f'| {waves} waves | {triple(mean_auto, ".3f")} | '
+                      f'{triple(mean_var, ".3f")} | '
+                      f'{scores["inside"].mean():.3f} |')
+    print(f'Heave / roll / pitch ({len(args.bags)} x {args.windows} windows per row):\n')
+    print('| history | step <= 3x | worst step | band / clim. band | coverage 90 % '
+          '| NRMSE NOW 4 auto | NRMSE NOW 4 VAR |')
+    print('|---|---|---|---|---|---|---|')
+    print('\n'.join(rows))
+    print('\nAll variables, median over windows of the NRMSE averaged over variables:\n')
+    print('| history | auto NOW 1 / 2 / 4 | VAR NOW 1 / 2 / 4 | coverage (all) |')
+    print('|---|---|---|---|')
+    print('\n'.join(totals))
+    if args.figure:
+        figure(args.figure, args.histories, summary, args.bags)
+
+
+def figure(path, histories, summary, bags):
+    """Plot NRMSE at NOW 4 (auto, VAR) and coverage against the history length."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    auto, var, inside = (np.array(values) for values in zip(*summary))
+    fig, (skill, cover) = plt.subplots(1, 2, figsize=(9, 3.6))
+    for v, name in enumerate(REPORTED):
+        line, = skill.plot(histories, auto[:, v], 'o-', label=f'{name} auto')
+        skill.plot(histories, var[:, v], 's--', color=line.get_color(), label=f'{name} VAR')
+        cover.plot(histories, inside[:, v], 'o-', color=line.get_color(), label=name)
+    skill.set(xlabel='history [waves]', ylabel='median NRMSE at NOW 4 [-]', xticks=histories)
+    cover.axhspan(0.87, 0.93, color='0.9', label='target 0.87-0.93')
+    cover.set(xlabel='history [waves]', ylabel='coverage of the 90 % band [-]',
+              xticks=histories, ylim=(0.7, 1.0))
+    skill.legend(fontsize=7, ncol=2)
+    cover.legend(fontsize=7)
+    fig.suptitle(f'AutoForecaster at short history ({", ".join(bags)})', fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+
+
+if __name__ == '__main__':
+    _tree = next((sys.argv[i + 1] for i, a in enumerate(sys.argv[:-1]) if a == '--tree'), None)
+    if _tree:
+        sys.path.insert(0, str(pathlib.Path(_tree).resolve()))
+    import numpy as np  # noqa: E402  (after the thread setting and the tree)
+
+    from ship_dmd_forecast.auto import AutoForecaster  # noqa: E402
+    from ship_dmd_forecast.baselines import VAR  # noqa: E402
+    from ship_dmd_forecast.metrics import nrmse  # noqa: E402
+    main()
