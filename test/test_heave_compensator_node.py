@@ -637,7 +637,7 @@ def test_end_to_end_residual_matches_the_offline_closed_loop(tmp_path):
     status = _recorded_status(tmp_path / 'out')
     assert status['mode'] == 'preview' and status['band_in_use'] == 'true', status
     assert status['switches_to_reactive'] == '0' and int(status['preview_steps']) > 500
-    assert status['limit_violations'] == status['internal_errors'] == '0', status
+    assert status['limit_hits'] == status['internal_errors'] == '0', status
     assert offline['band']['limit_hits'] == 0
 
 
@@ -688,4 +688,4 @@ def test_forecaster_killed_the_node_goes_on_reactively(ros_context, tmp_path):
     assert after.size > 0 and after[-1] > switched + 2.0
     assert np.max(np.diff(after)) < 1.0, np.max(np.diff(after))
     values = {kv.key: kv.value for kv in statuses[-1].values}
-    assert int(values['switches_to_reactive']) >= 1 and values['limit_violations'] == '0'
+    assert int(values['switches_to_reactive']) >= 1 and values['limit_hits'] == '0'

@@ -312,7 +312,7 @@ class HeaveCompensatorNode(LifecycleNode):
         self.counts = {'commands': 0, 'odometry': 0, 'forecasts': 0, 'bands': 0,
                        'preview_steps': 0, 'reactive_steps': 0, 'switches_to_reactive': 0,
                        'late_steps': 0, 'missed_ticks': 0,
-                       'limit_violations': 0, 'internal_errors': 0}
+                       'limit_hits': 0, 'internal_errors': 0}
         self.rejected = {('forecast', r): 0 for r in FORECAST_REJECTIONS}
         self.rejected.update({('odometry', r): 0 for r in ODOMETRY_REJECTIONS})
         self.latency = LatencyLog()       # MPC step and whole tick [s]
@@ -557,7 +557,7 @@ class HeaveCompensatorNode(LifecycleNode):
         if (abs(position) > c['stroke_m'] * (1 + tolerance)
                 or abs(velocity) > c['max_velocity_m_s'] * (1 + tolerance)
                 or abs(acceleration) > c['max_acceleration_m_s2'] * (1 + tolerance)):
-            self.counts['limit_violations'] += 1
+            self.counts['limit_hits'] += 1
             self._events.warn('limits', f'command beyond a hard limit: position {position}, '
                               f'velocity {velocity}, acceleration {acceleration}')
 
@@ -574,8 +574,8 @@ class HeaveCompensatorNode(LifecycleNode):
                              f'({time.monotonic() - self._last_odometry_wall:.1f} s old)'))
         if self.mode == REACTIVE:
             problems.append((WARN, f'reactive: {self.why_reactive}'))
-        if self.counts['limit_violations'] or self.counts['internal_errors']:
-            problems.append((ERROR, f"{self.counts['limit_violations']} limit violations, "
+        if self.counts['limit_hits'] or self.counts['internal_errors']:
+            problems.append((ERROR, f"{self.counts['limit_hits']} commands beyond a limit, "
                              f"{self.counts['internal_errors']} internal errors"))
         level = max((lvl for lvl, _ in problems), default=OK)
         message = '; '.join(r for _, r in problems) or 'preview: forecast in use'
