@@ -21,7 +21,11 @@ Usage::
     python bench/bench_control.py [--quick] [--bags 5415m_course_keeping ...]
 
 ``--quick`` uses the first 900 s of each full-scale bag (the whole kcs_basin) and a horizon
-sweep of 4, 16, 64 s; the default the first 2400 s and 4, 8, 16, 32, 64 s.
+sweep of 4, 16, 64 s; the default the first 2400 s and 4, 8, 16, 32, 64 s (stroke 1 sd, no
+latency). The main grid is stroke 0.5, 1, 2 sd x latency 0, 0.3 s at a 32 s horizon (full
+scale). Cells run in ``--jobs`` processes, the targets' cells (1 sd) first, and are appended
+to ``results/control/cells.jsonl`` as they finish; ``--report`` prints the table and draws
+the figure (``docs/control/residual_vs_stroke.png``) from that file.
 """
 import argparse
 import json
@@ -32,18 +36,15 @@ import sys
 import time
 
 import numpy as np
+from ship_dmd_forecast.bagio.reader import read_bag
+from ship_dmd_forecast.control.closed_loop import point_forecast, simulate, value_captured
+from ship_dmd_forecast.control.compensator import NO_PREVIEW_MODELS
+from ship_dmd_forecast.control.deck import point_vertical_motion
+from ship_dmd_forecast.engine import ForecastEngine
+from ship_dmd_forecast.messages import euler_from_quaternion, NS
+import yaml
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
-
-from ship_dmd_forecast.bagio.reader import read_bag  # noqa: E402
-from ship_dmd_forecast.control.closed_loop import point_forecast, simulate  # noqa: E402
-from ship_dmd_forecast.control.closed_loop import value_captured  # noqa: E402
-from ship_dmd_forecast.control.compensator import NO_PREVIEW_MODELS  # noqa: E402
-from ship_dmd_forecast.control.deck import point_vertical_motion  # noqa: E402
-from ship_dmd_forecast.engine import ForecastEngine  # noqa: E402
-from ship_dmd_forecast.messages import euler_from_quaternion, NS  # noqa: E402
-import yaml  # noqa: E402
 
 #: Bag -> (config file, beam [m] when the metadata has none, Froude time scale, heave name).
 BAGS = {
@@ -134,23 +135,38 @@ def forecasts(saved, point, t0_ns, offset):
     return result
 
 
-def run_cell(z, dt, settings, timelines, start):
-    """Run every controller on one cell; return {controller: metrics}."""
+def run_cell(z, dt, settings, timelines, start, controllers=CONTROLLERS):
+    """Run ``controllers`` on one cell; return {controller: metrics}."""
     cell = {}
-    for name in CONTROLLERS:
+    for name in controllers:
         timeline = timelines.get(TIMELINE.get(name), ())
         metrics = simulate(z, dt, settings, MODE[name], timeline, start=start)
         for series in ('commands', 'position', 'residual'):
             metrics.pop(series)
         cell[name] = metrics
-    for name in CONTROLLERS:
-        cell[name]['value_captured'] = value_captured(
-            cell[name]['cost'], cell['reactive']['cost'], cell['perfect']['cost'])
     return cell
 
 
-def bench_bag(bag, duration_s, horizons_s, cache, no_preview='hold'):
-    """Return the cells of one bag: (stroke factor, latency, horizon) -> controllers."""
+def merged(cells):
+    """Merge the saved cells by (bag, stroke, latency, horizon), later runs winning."""
+    out = {}
+    for cell in cells:
+        key = (cell['bag'], cell['stroke_sd'], cell['latency_s'], cell['horizon_s'])
+        if key in out:
+            out[key]['controllers'].update(cell['controllers'])
+        else:
+            out[key] = cell
+    result = [c for c in out.values() if set(c['controllers']) == set(CONTROLLERS)]
+    for cell in result:
+        r = cell['controllers']
+        for name in CONTROLLERS:
+            r[name]['value_captured'] = value_captured(
+                r[name]['cost'], r['reactive']['cost'], r['perfect']['cost'])
+    return result
+
+
+def prepare(bag, duration_s, cache):
+    """Return the plant and forecasts of one bag (timelines computed once and cached)."""
     name = Path(bag).name
     scale = BAGS[name][2]
     stamps_ns, z_raw, point, _ = deck_motion(bag)
@@ -164,44 +180,69 @@ def bench_bag(bag, duration_s, horizons_s, cache, no_preview='hold'):
                  for m in ('paper', 'auto')}
     first = min(f[0].issue_time_s for f in timelines.values())
     start = int(np.ceil(first / dt)) + 1
-    sd = float(np.std(z))
     limits = {'velocity': 1.5 * float(np.std(np.gradient(z, dt))),
               'acceleration': 1.5 * float(np.std(np.gradient(np.gradient(z, dt), dt)))}
-    cells = []
-    grid = [(s, lat, HORIZON_S) for s in STROKES_SD for lat in LATENCIES_S]
-    grid += [(1.0, 0.0, h) for h in horizons_s if h != HORIZON_S]
-    for stroke_sd, latency, horizon in grid:
-        settings = dict(limits, stroke=stroke_sd * sd, horizon_s=horizon * scale,
-                        latency_s=round(latency * scale / dt) * dt, no_preview=no_preview)
-        begin = time.perf_counter()
-        result = run_cell(z, dt, settings, timelines, start)
-        cells.append({'bag': name, 'stroke_sd': stroke_sd, 'latency_s': latency,
-                      'horizon_s': horizon, 'controllers': result})
-        print(f'{name} stroke {stroke_sd} sd latency {latency} s horizon {horizon} s '
-              f'({time.perf_counter() - begin:.0f} s): ' + ', '.join(
-                  f'{c} {r["rms_ratio"]:.3f}/{r["value_captured"]:.2f}'
-                  for c, r in result.items()), flush=True)
-    info = {'bag': name, 'point_m': point, 'sd_m': sd, 'dt_s': dt, 'scored_from_s': start * dt,
-            'scored_s': (t.size - start) * dt, **limits,
+    info = {'bag': name, 'point_m': point, 'sd_m': float(np.std(z)), 'dt_s': dt,
+            'scored_from_s': start * dt, 'scored_s': (t.size - start) * dt, **limits,
             'forecasts': {m: len(v) for m, v in timelines.items()}}
-    return info, cells
+    return {'z': z, 'dt': dt, 'scale': scale, 'start': start, 'limits': limits,
+            'timelines': timelines, 'info': info}
+
+
+def cell_grid(bags, horizons_s, strokes_sd=STROKES_SD):
+    """Return the (bag, stroke factor, latency, horizon) cells, the targets' cells first."""
+    main = [(b, s, lat, HORIZON_S) for s in sorted(strokes_sd, key=lambda s: abs(s - 1.0))
+            for lat in LATENCIES_S for b in bags]
+    return main + [(b, 1.0, 0.0, h) for h in horizons_s if h != HORIZON_S for b in bags]
+
+
+_PLANTS = {}
+
+
+def bench_cell(bag, stroke_sd, latency, horizon, duration_s, cache, no_preview,
+               controllers=CONTROLLERS):
+    """Run one cell (every controller); the bag's plant is prepared once per process."""
+    key = (str(bag), duration_s)
+    if key not in _PLANTS:
+        _PLANTS[key] = prepare(bag, duration_s, cache)
+    plant = _PLANTS[key]
+    dt, scale = plant['dt'], plant['scale']
+    settings = dict(plant['limits'], stroke=stroke_sd * plant['info']['sd_m'],
+                    horizon_s=horizon * scale, latency_s=round(latency * scale / dt) * dt,
+                    no_preview=no_preview)
+    begin = time.perf_counter()
+    result = run_cell(plant['z'], dt, settings, plant['timelines'], plant['start'],
+                      controllers)
+    print(f'{Path(bag).name} stroke {stroke_sd} sd latency {latency} s horizon {horizon} s '
+          f'({time.perf_counter() - begin:.0f} s): ' + ', '.join(
+              f'{c} {r["rms_ratio"]:.3f}' for c, r in result.items()), flush=True)
+    return {'bag': Path(bag).name, 'stroke_sd': stroke_sd, 'latency_s': latency,
+            'horizon_s': horizon, 'no_preview': no_preview, 'controllers': result,
+            'info': plant['info']}
 
 
 def table(cells):
-    """Return the markdown table of the cells."""
-    lines = ['| bag | stroke/sd | latency s | horizon s | ' + ' | '.join(
-        f'{c} rms / value' for c in CONTROLLERS) + ' | limit hits | step p50/p99 ms (auto) |',
-        '|' + '---|' * (6 + len(CONTROLLERS))]
-    for cell in cells:
+    """Return the markdown tables of the cells: RMS, value captured, hits, step times; p99."""
+    order = sorted(cells, key=lambda c: (list(BAGS).index(c['bag']), c['horizon_s'],
+                                         c['latency_s'], c['stroke_sd']))
+    head = '| bag | stroke/sd | latency s | horizon s | '
+    rms = [head + ' | '.join(CONTROLLERS) + ' | value paper / auto / auto+band | limit hits'
+           ' | step p50 / p99 ms |', '|' + '---|' * (7 + len(CONTROLLERS))]
+    p99 = [head + ' | '.join(CONTROLLERS) + ' |', '|' + '---|' * (4 + len(CONTROLLERS))]
+    for cell in order:
         r = cell['controllers']
+        key = (f'| {cell["bag"]} | {cell["stroke_sd"]} | {cell["latency_s"]} | '
+               f'{cell["horizon_s"]} | ')
         hits = sum(m['limit_hits'] for m in r.values())
-        lines.append(f'| {cell["bag"]} | {cell["stroke_sd"]} | {cell["latency_s"]} | '
-                     f'{cell["horizon_s"]} | ' + ' | '.join(
-                         f'{r[c]["rms_ratio"]:.3f} / {r[c]["value_captured"]:.2f}'
-                         for c in CONTROLLERS)
-                     + f' | {hits} | {1e3 * r["auto"]["step_p50_s"]:.2f} / '
-                       f'{1e3 * r["auto"]["step_p99_s"]:.2f} |')
-    return '\n'.join(lines)
+        value = ' / '.join(f'{r[c]["value_captured"]:.2f}' for c in ('paper', 'auto',
+                                                                     'auto+band'))
+        rms.append(key + ' | '.join(f'{r[c]["rms_ratio"]:.3f}' for c in CONTROLLERS)
+                   + f' | {value} | {hits} | {1e3 * r["auto+band"]["step_p50_s"]:.2f} / '
+                     f'{1e3 * r["auto+band"]["step_p99_s"]:.2f} |')
+        p99.append(key + ' | '.join(f'{r[c]["p99_ratio"]:.3f}' for c in CONTROLLERS) + ' |')
+    return ('Residual RMS / uncompensated RMS; value captured; limit hits of all controllers; '
+            'auto+band step time\n\n' + '\n'.join(rms)
+            + '\n\nResidual p99 / uncompensated p99 (|z|)\n\n' + '\n'.join(p99))
 
 
 def figure(cells, path):
@@ -241,32 +282,88 @@ def main():
     parser.add_argument('--jobs', type=int, default=1, help='bags run in parallel processes')
     parser.add_argument('--no-preview', default='hold', choices=NO_PREVIEW_MODELS,
                         help="the compensator's prediction without a preview")
+    parser.add_argument('--controllers', nargs='+', default=list(CONTROLLERS),
+                        choices=CONTROLLERS, help='run only these (merged with saved cells)')
+    parser.add_argument('--strokes', nargs='+', type=float, default=list(STROKES_SD),
+                        help='stroke / sd of the main grid')
+    parser.add_argument('--horizons', nargs='+', type=float, default=None,
+                        help='horizon sweep [s, full scale] (stroke 1 sd, no latency)')
+    parser.add_argument('--skip-done', action='store_true',
+                        help='skip the cells saved with every controller')
+    parser.add_argument('--step-time', action='store_true',
+                        help='only time the MPC steps (wall and thread CPU) on the first bag')
+    parser.add_argument('--report', action='store_true',
+                        help='only print the table and draw the figure of the saved cells')
     parser.add_argument('--out', type=Path, default=ROOT / 'results' / 'control')
     parser.add_argument('--figure', type=Path,
                         default=ROOT / 'docs' / 'control' / 'residual_vs_stroke.png')
     args = parser.parse_args()
     duration = args.duration_s or (900.0 if args.quick else 2400.0)
-    horizons = (4.0, 16.0, 64.0) if args.quick else (4.0, 8.0, 16.0, 32.0, 64.0)
+    horizons = args.horizons or ((4.0, 16.0, 64.0) if args.quick
+                                 else (4.0, 8.0, 16.0, 32.0, 64.0))
     args.out.mkdir(parents=True, exist_ok=True)
-    # kcs_basin (150 s) is used whole
-    work = [(ROOT / 'bags' / name, duration if BAGS[name][2] == 1.0 else np.inf, horizons,
-             args.out, args.no_preview) for name in args.bags]
-    if args.jobs > 1:
-        with multiprocessing.get_context('spawn').Pool(args.jobs) as pool:
-            results = pool.starmap(bench_bag, work)
-    else:
-        results = [bench_bag(*item) for item in work]
-    infos = [info for info, _ in results]
-    cells = [cell for _, bag_cells in results for cell in bag_cells]
+    if args.step_time:
+        times = step_times(ROOT / 'bags' / args.bags[0], duration, args.out)
+        print(f'{args.bags[0]}, 32 s horizon, 10 Hz, load {os.getloadavg()[0]:.1f}: step '
+              + ', '.join(f'{k} p50 {1e3 * v[0]:.2f} ms p99 {1e3 * v[1]:.2f} ms'
+                          for k, v in times.items()))
+        return
+    cells_path = args.out / 'cells.jsonl'
+    if not args.report:
+        # kcs_basin (150 s) is used whole
+        lengths = {n: duration if BAGS[n][2] == 1.0 else np.inf for n in args.bags}
+        work = [(ROOT / 'bags' / b, s, lat, h, lengths[b], args.out, args.no_preview,
+                 args.controllers)
+                for b, s, lat, h in cell_grid(args.bags, horizons, args.strokes)]
+        if args.skip_done:
+            done = {(c['bag'], c['stroke_sd'], c['latency_s'], c['horizon_s'])
+                    for c in merged(_saved(cells_path))}
+            work = [w for w in work if (w[0].name, *w[1:4]) not in done]
+        context = multiprocessing.get_context('spawn')
+        with context.Pool(args.jobs) as pool, cells_path.open('a') as sink:
+            # timelines first, one bag per process, then the cells in priority order
+            pool.starmap(prepare, [(ROOT / 'bags' / n, lengths[n], args.out)
+                                   for n in args.bags])
+            for cell in pool.imap_unordered(_bench_cell, work):
+                sink.write(json.dumps(cell, default=float) + '\n')
+                sink.flush()
+    cells = merged(_saved(cells_path))
     stamp = time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())
     print(f'\n{stamp}, load {os.getloadavg()[0]:.1f}, command: {" ".join(sys.argv)}')
-    for info in infos:
+    for info in {c['bag']: c['info'] for c in cells}.values():
         print(json.dumps(info))
     print(table(cells))
-    (args.out / 'bench_control.json').write_text(json.dumps(
-        {'date': stamp, 'load': os.getloadavg(), 'argv': sys.argv, 'bags': infos,
-         'cells': cells}, indent=1, default=float))
     figure(cells, args.figure)
+
+
+def step_times(bag, duration_s, cache, steps=3000):
+    """Time one MPC + auto + band at a 32 s horizon, 10 Hz, 1 sd stroke: wall and CPU [s]."""
+    from ship_dmd_forecast.control.closed_loop import preview_at
+    from ship_dmd_forecast.control.compensator import HeaveCompensator
+    plant = prepare(bag, duration_s, cache)
+    z, dt, timeline = plant['z'], plant['dt'], plant['timelines']['auto']
+    comp = HeaveCompensator(dt, HORIZON_S, plant['info']['sd_m'], **plant['limits'])
+    issue = np.array([f.issue_time_s for f in timeline])
+    wall, cpu = [], []
+    for k in range(plant['start'], min(plant['start'] + steps, z.size)):
+        forecast = timeline[np.searchsorted(issue, k * dt, side='right') - 1]
+        preview, lower, upper = preview_at(forecast, k * dt, comp.leads_s, z[k], k * dt)
+        begin, begin_cpu = time.perf_counter(), time.thread_time()
+        comp.step(z[k], preview, lower, upper)
+        cpu.append(time.thread_time() - begin_cpu)
+        wall.append(time.perf_counter() - begin)
+    return {name: (float(np.median(v)), float(np.percentile(v, 99)))
+            for name, v in (('wall', wall), ('cpu', cpu))}
+
+
+def _saved(path):
+    if not path.exists():
+        return []
+    return [json.loads(line) for line in path.read_text().splitlines() if line]
+
+
+def _bench_cell(args):
+    return bench_cell(*args)
 
 
 if __name__ == '__main__':
