@@ -7,7 +7,8 @@ An operator asks when the next window of at least ``T_op`` seconds starts with e
 within its limit, and how sure we are. :func:`assess` answers from ``n`` joint scenario paths
 of the horizon (``AutoForecaster.sample_paths``): it marks, path by path, the leads at which
 every :class:`Limit` holds and the runs of such leads at least ``T_op`` long, and returns a
-:class:`Quiescence`. No ROS; the node publishes :func:`key_values` on ``~/quiescence``.
+:class:`Quiescence`. No ROS: :func:`report` is what the forecaster node publishes on
+``~/quiescence`` after each refit (layout in docs/quiescence.md).
 
 Usage::
 
@@ -51,8 +52,6 @@ UNITS = {'m': ('m', 1.0), 'mm': ('m', 1e-3), 'm/s': ('m/s', 1.0), 'rad': ('rad',
 #: J. Mar. Sci. Eng. 12(9):1591, 2024 (the heave velocity at the deck point given).
 PRESETS = {'stanag4154': ('roll abs 2.5 deg', 'pitch abs 1.5 deg',
                           'deck_vertical_velocity abs 1.0 m/s')}
-#: The go / amber / no-go states, in the order of their ``DiagnosticStatus`` levels.
-STATES = ('go', 'amber', 'no-go')
 
 
 @dataclass(frozen=True)
