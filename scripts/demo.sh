@@ -2,15 +2,15 @@
 # Copyright 2026 ship_dmd_forecast contributors
 # SPDX-License-Identifier: Apache-2.0
 #
-# The README's demo: replay 1500 s of the long 5415M bag (about 90 encounter waves, at 35x,
-# with /clock) into the forecaster, so that its last live scores are those of a full 64-wave
-# history; record its outputs to an MCAP bag, print a live summary, the live skill against
+# The README's demo: replay 1600 s of the long 5415M bag (about 97 encounter waves, at 35x,
+# with /clock) into the forecaster, so that its last live scores (the mean of the last 20
+# forecasts) are those of a full 64-wave history; record its outputs to an MCAP bag, print a live summary, the live skill against
 # the live window-mean baseline and the roll monitor's view, then draw one forecast against
 # the realised motions. Run it through scripts/isolated.sh after `make build` (`make demo`
 # does both). Output: results/demo/.
 #
 #   DEMO_BAG (default bags/5415m_course_keeping), DEMO_RATE (default 35), DEMO_DURATION (bag
-#   seconds, default 1500; empty: the whole bag) override the defaults.
+#   seconds, default 1600; empty: the whole bag) override the defaults.
 #
 # A node more is one `start NAME COMMAND...` line below (its log: results/demo/NAME.log).
 set -euo pipefail
@@ -21,7 +21,7 @@ if [ -z "${ROS_DOMAIN_ID:-}" ] || [ "${ROS_AUTOMATIC_DISCOVERY_RANGE:-}" != LOCA
 fi
 BAG=${DEMO_BAG:-bags/5415m_course_keeping}
 RATE=${DEMO_RATE:-35}
-DURATION=${DEMO_DURATION-1500}
+DURATION=${DEMO_DURATION-1600}
 OUT=results/demo
 PY=.venv/bin/python
 START=$(date +%s.%N)
@@ -48,9 +48,9 @@ start() {
 
 echo "demo: replaying ${DURATION:-all} s of $BAG at ${RATE}x into the forecaster (params $PARAMS)"
 # reliable queues of about 10 s of input at 35x on both ends, so that a stall of a loaded
-# host loses no message
+# host loses no message; the live skill averages 20 forecasts (20 waves), not 10
 start forecaster forecaster --ros-args --params-file "$PARAMS" -p use_sim_time:=true \
-  -p input_qos:=reliable -p qos_depth:=10000
+  -p input_qos:=reliable -p qos_depth:=10000 -p skill_window:=20
 start roll_monitor roll_monitor --ros-args -p limit:=0.35
 # the bridge display (docs/bridge_display.md); a browser outside the network namespace of
 # scripts/isolated.sh cannot reach it: SHIP_DMD_NO_NETNS=1 make demo serves it to this machine
@@ -62,13 +62,29 @@ echo "demo: bridge display at $DISPLAY_URL$([ "${SHIP_DMD_NETNS:-}" = loopback ]
 "$BIN/record" "$OUT/outputs" --summary-period 4 --ros-args -p use_sim_time:=true &
 PIDS+=($!)
 
-REPLAY_ARGS=("$BAG" --rate "$RATE" --clock --wait-subscribers 20 --depth 10000)
+REPLAY_ARGS=("$BAG" --rate "$RATE" --clock --wait-subscribers 20 --depth 10000 --linger 60)
 if [ -n "$DURATION" ]; then REPLAY_ARGS+=(--duration "$DURATION"); fi
 "$BIN/replay" "${REPLAY_ARGS[@]}"
 $PY -m ship_dmd_forecast.display.browser "$DISPLAY_URL" "$OUT/bridge_display.png" \
   && echo "demo: the bridge display's last view: $OUT/bridge_display.png" \
   || echo "demo: no screenshot of the bridge display (see above)"
-sleep 1.5
+# a busy host leaves input queued: wait until the last forecast was issued within 3 waves of
+# the end of the replayed stretch (its issue time = t - lead in the roll monitor's line), or
+# until no forecast came for 10 s, at most 90 s
+issued() {
+  grep 'predicted max' "$OUT/roll_monitor.log" | tail -n 1 |
+    sed -n 's/.* in \([0-9.]*\) s (t = \([0-9.]*\) s).*/\2 \1/p' | awk '{ print int($1 - $2) }'
+}
+END_S=$($PY -c "import yaml, sys; m = yaml.safe_load(open(sys.argv[1]))['rosbag2_bagfile_information']
+print(m['starting_time']['nanoseconds_since_epoch'] / 1e9 + float(sys.argv[2] or m['duration']['nanoseconds'] / 1e9))" \
+  "$BAG/metadata.yaml" "$DURATION")
+quiet=0
+for _ in $(seq 45); do
+  last=$(issued); [ -n "$last" ] && awk "BEGIN { exit !($last >= $END_S - 50) }" && break
+  sleep 2
+  [ "$(issued)" = "$last" ] && quiet=$((quiet + 1)) || quiet=0
+  [ "$quiet" -ge 5 ] && break
+done
 stop_all
 trap - EXIT
 

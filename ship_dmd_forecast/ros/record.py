@@ -102,6 +102,13 @@ def _per_wave(values, prefix):
     return [values[k] for k in sorted(keys, key=lambda k: int(k.rsplit('_', 1)[1]))]
 
 
+def _history(values):
+    """Return the history the last forecast rests on, in words."""
+    if 'history_waves' in values:
+        return f"{values['history_waves']} waves of history"
+    return f"history buffer {100.0 * float(values.get('buffer_fill', 'nan')):.0f} % full"
+
+
 def summary_line(elapsed_s, forecasts, status):
     """Format one live-summary line from a DiagnosticStatus (or None)."""
     if status is None:
@@ -110,8 +117,7 @@ def summary_line(elapsed_s, forecasts, status):
     skill = _per_wave(values, 'skill_nrmse')
     baseline = _per_wave(values, 'baseline_nrmse')
     level = {0: 'OK', 1: 'WARN', 2: 'ERROR'}.get(status.level[0], 'STALE')
-    history = 100.0 * float(values.get('buffer_fill', 'nan'))
-    return (f'[{elapsed_s:6.1f} s] forecasts {forecasts} | history {history:.0f} % | NRMSE '
+    return (f'[{elapsed_s:6.1f} s] forecasts {forecasts} | {_history(values)} | NRMSE '
             f"NOW=1..{len(skill)} {' '.join(skill) or 'n/a'} (window mean "
             f"{' '.join(baseline) or 'n/a'}) | fit {values.get('fit_latency_ms_median', 'n/a')} ms"
             f" (p99 {values.get('fit_latency_ms_p99', 'n/a')}) | refit->publish "
@@ -141,9 +147,9 @@ def skill_report(status):
     coverage = _per_wave(values, 'coverage') or ['n/a'] * len(skill)
     if not skill or values.get('skill_forecasts_scored', '0') == '0':
         return []
-    history = 100.0 * float(values.get('buffer_fill', 'nan'))
-    lines = [f"live skill of the last forecasts ({values['skill_forecasts_scored']} scored, "
-             f'history {history:.0f} % full): NRMSE, lower is better',
+    scored = values['skill_forecasts_scored']
+    lines = [f'live skill of the last forecasts ({scored} scored; the last on '
+             f'{_history(values)}): NRMSE, lower is better',
              '  NOW  forecaster  window mean  forecaster / window mean  band coverage']
     for k, (ours, mean, inside) in enumerate(zip(skill, baseline, coverage), start=1):
         try:

@@ -29,6 +29,7 @@ import sys
 import time
 
 import rclpy
+from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.utilities import remove_ros_args
@@ -80,6 +81,10 @@ def parse_args(argv):
     parser.add_argument('--qos', choices=('reliable', 'sensor_data'), default='reliable',
                         help='QoS of the publishers (default reliable)')
     parser.add_argument('--depth', type=int, default=100, help='publisher history depth')
+    parser.add_argument('--linger', type=float, default=0.0, metavar='S',
+                        help='reliable QoS: after the last message wait up to S seconds until '
+                             'every subscriber has acknowledged all (a busy subscriber lags; '
+                             'what it has not received is lost when replay exits)')
     args = parser.parse_args(argv)
     if not args.rate > 0:
         parser.error('--rate must be > 0')
@@ -211,6 +216,15 @@ class Replayer:
             time.sleep(0.05)
         return False
 
+    def wait_for_acknowledgements(self, timeout_s):
+        """Wait up to ``timeout_s`` [s] until subscribers acknowledged every message."""
+        deadline = time.monotonic() + timeout_s
+        for publisher in self.publishers.values():
+            left = Duration(nanoseconds=int(max(deadline - time.monotonic(), 0.0) * NS))
+            if not publisher.wait_for_all_acked(left):
+                return False
+        return True
+
     def play_once(self):
         """Publish the bag (or its --start/--duration part) once; False if interrupted."""
         args = self.args
@@ -272,6 +286,10 @@ def _run(argv):
         if rclpy.ok():
             print(f'replay: published {replayer.published} messages in '
                   f'{time.monotonic() - start:.1f} s', flush=True)
+            if options.linger > 0:
+                acknowledged = replayer.wait_for_acknowledgements(options.linger)
+                print(f"replay: {'all' if acknowledged else 'not all'} acknowledged after "
+                      f'{time.monotonic() - start:.1f} s', flush=True)
         else:
             print(f'replay: stopped after {replayer.published} messages', flush=True)
     except (KeyboardInterrupt, ExternalShutdownException):
