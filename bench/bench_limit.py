@@ -13,11 +13,12 @@ before the origin, of the limit, their ratio, of a causal VAR 0..64 step 2 on th
 coverage of auto's 90 % band, and auto's median fit time (one BLAS thread).
 
 Usage: ``python bench/bench_limit.py [--bags 5415m_course_keeping] [--bag-paths DIR ...]
-[--windows 80] [--seed 3] [--auto-waves 64] [--var-waves 256] [--profile WAVES]
-[--tree DIR]``. ``--bag-paths`` takes bags not committed (e.g. ``make_bags --only
-5415m_course_keeping --seed 77 --out /tmp/x``; the configuration is chosen by the folder's
-name, ``5415m`` or ``kcs``). ``--profile W`` prints the cProfile of one auto fit on ``W``
-waves. ``--tree`` imports ``ship_dmd_forecast`` from another checkout (code before a change).
+[--windows 80] [--seed 3] [--auto-waves 64] [--sets default long] [--var-waves 256]
+[--profile WAVES] [--tree DIR]`` (``--sets long``: auto with
+``auto_selection.LONG_HISTORY_CANDIDATES``). ``--bag-paths`` takes bags not committed (e.g.
+``make_bags --only 5415m_course_keeping --seed 77 --out /tmp/x``; the configuration is
+chosen by the folder's name, ``5415m`` or ``kcs``). ``--profile W`` prints the cProfile of
+one auto fit on ``W`` waves. ``--tree`` imports ``ship_dmd_forecast`` from another checkout (code before a change).
 """
 import argparse
 import cProfile
@@ -64,11 +65,17 @@ def run_record(path, options):
     limit = fit_limit(values, spw)
     if limit is None:
         return [f'| {path.name} | too short for a limit | | | | | | |']
-    autos = {w: AutoForecaster(spw, now=max(NOWS), level=LEVEL) for w in options.auto_waves}
+    sets = {'default': {}}
+    if 'long' in options.sets:            # absent from a tree before issue 24
+        from ship_dmd_forecast import auto_selection
+        sets['long'] = {'candidates': auto_selection.LONG_HISTORY_CANDIDATES,
+                        'combine': auto_selection.LONG_HISTORY_COMBINE}
+    autos = {(w, name): AutoForecaster(spw, now=max(NOWS), level=LEVEL, **sets[name])
+             for w in options.auto_waves for name in options.sets}
     long_var = VAR(nts=LIMIT_MODEL.nts, lag_stride=LIMIT_MODEL.stride(spw),
                    training_waves=options.var_waves, samples_per_wave=spw)
     study_var = VAR()
-    past = max([spw * w + m.history for w, m in autos.items()]
+    past = max([spw * w + m.history for (w, _), m in autos.items()]
                + [spw * options.var_waves + long_var.history + 1])
     first = max(values.shape[0] // 2, past)
     rng = np.random.default_rng(options.seed)
@@ -81,8 +88,8 @@ def run_record(path, options):
         table[label] = [scores(model.fit(values[o - spw * waves - model.history - 1:o], dt)
                                .forecast(steps), values[o:o + steps]) for o in origins]
     coverage, seconds = {}, {}
-    for waves, model in autos.items():
-        rows, inside, times = [], [], []
+    for key, model in autos.items():
+        waves, rows, inside, times = key[0], [], [], []
         for o in origins:
             start = time.perf_counter()
             model.fit(values[o - spw * waves - model.history:o], dt)
@@ -91,18 +98,19 @@ def run_record(path, options):
             rows.append(scores(model.forecast(steps), truth))
             lo, hi = model.interval(steps, level=LEVEL)
             inside.append(((truth >= lo) & (truth <= hi)).mean())
-        table[waves], coverage[waves], seconds[waves] = rows, np.mean(inside), np.median(times)
+        table[key], coverage[key], seconds[key] = rows, np.mean(inside), np.median(times)
     median = {key: np.median(rows, axis=0) for key, rows in table.items()}
 
     def fmt(vector):
         return ' / '.join(f'{v:.3f}' for v in vector)
     out = []
-    for waves in autos:
-        ratio = median[waves] / median['limit']
-        out.append(f'| {path.name} ({len(origins)} windows) | {waves} | {fmt(median[waves])} | '
+    for key in autos:
+        ratio = median[key] / median['limit']
+        out.append(f'| {path.name} ({len(origins)} windows) | {key[0]} ({key[1]}) | '
+                   f'{fmt(median[key])} | '
                    f'{fmt(median["limit"])} | {" / ".join(f"{v:.2f}" for v in ratio)} | '
                    f'{fmt(median["var_long"])} | {fmt(median["var_study"])} | '
-                   f'{coverage[waves]:.3f} | {1e3 * seconds[waves]:.0f} |')
+                   f'{coverage[key]:.3f} | {1e3 * seconds[key]:.0f} |')
     return out
 
 
@@ -127,6 +135,8 @@ def main():
     parser.add_argument('--windows', type=int, default=80)
     parser.add_argument('--seed', type=int, default=3)
     parser.add_argument('--auto-waves', nargs='+', type=int, default=[64])
+    parser.add_argument('--sets', nargs='+', default=['default'], choices=['default', 'long'],
+                        help='auto candidate sets: the default one, LONG_HISTORY_CANDIDATES')
     parser.add_argument('--var-waves', type=int, default=256)
     parser.add_argument('--profile', type=int, default=None, metavar='WAVES')
     parser.add_argument('--tree', type=pathlib.Path, default=None)

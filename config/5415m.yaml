@@ -6,7 +6,8 @@ forecaster:
     # the recommended forecaster (backtested selection, calibrated 90 % band); 'paper'
     # runs the fixed ADMD setup below exactly as the paper
     method: 'auto'
-    history_waves: 64
+    # 256 waves (70 min) bring auto to the linear limit (docs/decisions/skill-v3.md)
+    history_waves: 256
     interval_level: 0.9
     variables: ['surge', 'sway', 'heave', 'roll', 'pitch', 'yaw', 'rudder']
     niw: 8

@@ -7,6 +7,7 @@ forecaster:
     # the recommended forecaster (backtested selection, calibrated 90 % band); 'paper'
     # runs the fixed ADMD setup below exactly as the paper
     method: 'auto'
+    # 64 waves: the KCS turn is not stationary, and the 10 % CPU budget (docs/benchmarks.md)
     history_waves: 64
     interval_level: 0.9
     variables: ['x', 'y', 'z', 'u', 'v', 'w', 'pitch', 'roll', 'drift_angle', 'thrust', 'torque']

@@ -52,6 +52,11 @@ DEFAULT_MARGIN = 3.0
 DEFAULT_COMBINE = 2
 #: Leads pooled on either side, in 32nds of a wave, for the combination weights.
 COMBINE_POOL_LEADS = 8
+#: Half-life [waves] of a backtest origin's weight in the selection, counted back from the
+#: newest. 32 makes the shorter training windows win again within a few tens of waves of a
+#: change of sea state or course; the default, infinite, weighs all origins alike as before
+#: (``docs/decisions/skill-v3.md#recency`` says why and what it takes to switch it on).
+SELECTION_HALF_LIFE = math.inf
 
 
 @dataclass(frozen=True)
@@ -97,6 +102,20 @@ DEFAULT_CANDIDATES = (
     Candidate(nts=24, lag_stride=2),
     Candidate(nts=3, lag_stride=1, training_waves=8),
 )
+#: A candidate set for long histories (``docs/decisions/skill-v3.md#candidates``), used with
+#: ``combine=LONG_HISTORY_COMBINE``: the incumbent combines lags to 1.5 and 2 waves on all
+#: the history with the study's VAR on the last 64 waves; the paper's ADMD in delay form and
+#: the study's VAR on all the history are the challengers. Not the default: its behaviour
+#: on short histories (12-24 waves) is not yet checked against the short-history targets.
+LONG_HISTORY_CANDIDATES = (
+    Candidate(nts=24, lag_stride=2),
+    Candidate(nts=32, lag_stride=2),
+    Candidate(nts=16, lag_stride=2, training_waves=64),
+    Candidate(nts=3, lag_stride=1, training_waves=8),
+    Candidate(nts=16, lag_stride=2),
+)
+#: Members of the incumbent combination of :data:`LONG_HISTORY_CANDIDATES`.
+LONG_HISTORY_COMBINE = 3
 
 
 def prefix_means(x, origins):
@@ -268,7 +287,7 @@ def backtest_origins(length, history, steps, samples_per_wave):
 
 
 def select_per_wave(errors, origins, length, samples_per_wave, now, naive, incumbent, margin,
-                    ill_posed):
+                    ill_posed, half_life=None):
     """
     Choose per wave and variable the incumbent unless another wins by the margin.
 
@@ -289,6 +308,10 @@ def select_per_wave(errors, origins, length, samples_per_wave, now, naive, incum
         Newey-West standard errors by which another row must beat the incumbent.
     ill_posed : ndarray of bool, shape (M,)
         Rows that must also beat the naive forecast in plain mean square error.
+    half_life : float, optional
+        Waves over which an origin's weight in the mean losses halves (newest: 1; default
+        :data:`SELECTION_HALF_LIFE`); the standard error is the Newey-West one scaled to the
+        weights' effective count.
 
     Returns
     -------
@@ -300,6 +323,7 @@ def select_per_wave(errors, origins, length, samples_per_wave, now, naive, incum
 
     """
     spw, count = samples_per_wave, errors.shape[0]
+    half_life = SELECTION_HALF_LIFE if half_life is None else half_life
     squares = errors ** 2
     squares = squares.reshape(count, squares.shape[1], now, spw, -1).sum(axis=3)
     n = squares.shape[-1]
@@ -309,21 +333,25 @@ def select_per_wave(errors, origins, length, samples_per_wave, now, naive, incum
     for wave in range(now):
         inside = origins + (wave + 1) * spw <= length                     # whole wave seen
         per_origin = squares[:, inside, wave]                             # (M, J', n)
+        age = (origins[inside].max() - origins[inside]) / spw
+        weight = 0.5 ** (age / half_life)
+        weight = weight / weight.sum()                                    # (J',)
         # log mean square error per origin: a geometric mean, robust to the few
         # origins where a model runs away (the study scores medians)
         loss = np.log(np.maximum(per_origin, np.finfo(float).tiny))
-        loss = loss - loss[naive].mean(axis=0)                            # naive: 0
-        mean = loss.mean(axis=1)                                          # (M, n)
-        # origins (one wave apart) whose waves share targets or dynamics: up to wave + 1 apart
+        loss = loss - loss[naive].T @ weight                              # naive: 0
+        mean = np.einsum('mjn,j->mn', loss, weight)
+        # origins (one wave apart) whose waves share targets or dynamics: up to wave + 1
+        # apart; the weighted mean's variance is the plain mean's times J' sum(w^2) (Kish)
         error = np.sqrt(newey_west_variance(np.swapaxes(loss - loss[incumbent], 1, 2),
-                                            wave + 1))
+                                            wave + 1) * len(weight) * np.sum(weight ** 2))
         better = mean + np.where(error > 0, margin * error, 0.0) < mean[incumbent]
         better[incumbent] = True
         chosen = np.argmin(np.where(better, mean, np.inf), axis=0)
         # an ill-posed model (fewer than OVERFIT_RATIO training rows per regressor) must
         # also beat the naive forecast in plain mean square error: the log loss discounts
         # the runaway origins that such a fit makes common
-        plain = per_origin.mean(axis=1)                                   # (M, n)
+        plain = np.einsum('mjn,j->mn', per_origin, weight)
         runaway = (plain[chosen, np.arange(n)] > plain[naive]) & ill_posed[chosen]
         selected[wave] = np.where(runaway, naive, chosen)
         backtest_error[:, wave] = np.exp(mean)

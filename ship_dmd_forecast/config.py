@@ -211,8 +211,9 @@ PARAMETERS = (
        'forecaster: auto (the recommendation: ship_dmd_forecast.auto.AutoForecaster, '
        'backtested selection with calibrated intervals, on history_waves) or paper (exactly '
        'the paper: ADMD with niw, nde, nts, stabilize)', choices=METHODS, restarts='model'),
-    _p('history_waves', int, 64, 'encounter waves', 'history the auto method fits and '
-       'backtests on', low=8, high=256, restarts='model'),
+    _p('history_waves', int, 256, 'encounter waves', 'history the auto method fits and '
+       'backtests on (a full backtest of 7 variables on 256 waves peaks at about 140 MB, '
+       'on 512 at 270 MB)', low=8, high=512, restarts='model'),
     _p('reselect_every', int, 8, 'refits',
        'auto: the full backtest (selection and interval calibration) runs every this many '
        'refits, off the refit path, and is used from the next refit on; every refit fits '

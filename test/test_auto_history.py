@@ -1,0 +1,64 @@
+# Copyright 2026 ship_dmd_forecast contributors
+# SPDX-License-Identifier: Apache-2.0
+"""Long histories: recency-weighted selection, so a shorter history wins after a change."""
+import numpy as np
+from scipy.signal import lfilter
+
+from ship_dmd_forecast import auto_selection
+from ship_dmd_forecast.auto import AutoForecaster
+from ship_dmd_forecast.auto_selection import DEFAULT_CANDIDATES, select_per_wave
+
+SPW = 32
+
+
+def sea(waves, period, mix, seed):
+    """Three motions of a narrow-band sea of peak ``period`` samples, coupled by ``mix``."""
+    rng = np.random.default_rng(seed)
+    count = waves * SPW
+    omega = 2 * np.pi / period
+    primary = lfilter([1.0], [1.0, -2 * 0.985 * np.cos(omega), 0.985 ** 2],
+                      rng.standard_normal(count + 500))[500:]
+    secondary = lfilter([1.0], [1.0, -2 * 0.9 * np.cos(1.3 * omega), 0.81], primary)
+    motions = [primary, mix[0] * primary + mix[1] * np.roll(secondary, 3), secondary]
+    return np.column_stack(motions) + 0.05 * rng.standard_normal((count, 3))
+
+
+def test_selection_weights_recent_origins():
+    """A row better only on the newest origins wins with recency weights, not without."""
+    origins = 1000 - SPW * np.arange(64)                  # descending, one wave apart
+    rng = np.random.default_rng(0)
+    base = np.exp(0.1 * rng.standard_normal((64, SPW, 1)))
+    errors = np.ones((3, 64, SPW, 1))                     # rows: incumbent, other, naive
+    errors[0], errors[1], errors[2] = base, base * 1.2, base * 3.0
+    errors[1, :12] = base[:12] * 0.6                      # the other row: better lately
+    args = (origins, 1000 + SPW, SPW, 1, 2, 0, 3.0, np.zeros(3, dtype=bool))
+    uniform = select_per_wave(errors, *args, half_life=np.inf)[0]
+    recent = select_per_wave(errors, *args, half_life=4.0)[0]
+    assert uniform[0, 0] == 0 and recent[0, 0] == 1
+    # backtest error: exp of the weighted mean over origins of the log square error of the
+    # wave relative to the naive row's (computed here in a loop, weights 2^(-age / 4))
+    weight = 0.5 ** (np.arange(64) / 4.0)
+    for row in range(3):
+        relative = [np.log(np.sum(errors[row, j] ** 2) / np.sum(errors[2, j] ** 2))
+                    for j in range(64)]
+        expected = np.exp(np.dot(relative, weight) / weight.sum())
+        got = select_per_wave(errors, *args, half_life=4.0)[1][row, 0, 0]
+        np.testing.assert_allclose(got, expected, rtol=1e-10)
+
+
+def test_shorter_history_wins_again_after_a_change_of_sea(monkeypatch):
+    """256 waves of one sea: the long-history incumbent; 16 waves after a change: not."""
+    before = sea(300, 32.0, (0.5, 1.0), 1)
+    after = sea(100, 22.0, (-1.0, 0.3), 2)           # another peak period and coupling
+    model = AutoForecaster(SPW, now=4)
+    short = [c for c, candidate in enumerate(DEFAULT_CANDIDATES)
+             if candidate.training_waves is not None]
+    changed = np.concatenate([before[:240 * SPW + model.history], after[:16 * SPW]])
+    chosen = {}
+    for half_life in (np.inf, 32.0):
+        monkeypatch.setattr(auto_selection, 'SELECTION_HALF_LIFE', half_life)
+        stationary = model.fit(before[:256 * SPW + model.history], 0.5).selected
+        assert not np.isin(stationary, short).any()
+        chosen[half_life] = np.isin(model.fit(changed, 0.5).selected, short).sum()
+    # wave-variable cells on the shorter history, of 12: recency weights bring them back
+    assert chosen[32.0] >= 2 and chosen[32.0] > chosen[np.inf]
