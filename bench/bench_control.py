@@ -250,9 +250,13 @@ def figure(cells, path):
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
-    bags = list(dict.fromkeys(c['bag'] for c in cells))
-    fig, axes = plt.subplots(1, len(bags), figsize=(4.2 * len(bags), 3.6), squeeze=False)
-    for ax, bag in zip(axes[0], bags):
+    bags = [b for b in BAGS if any(c['bag'] == b for c in cells)]
+    columns = min(2, len(bags))
+    fig, axes = plt.subplots(-(-len(bags) // columns), columns, figsize=(6.0 * columns,
+                             4.2 * -(-len(bags) // columns)), squeeze=False)
+    for ax in axes.flat[len(bags):]:
+        ax.set_visible(False)
+    for ax, bag in zip(axes.flat, bags):
         for latency, style in zip(LATENCIES_S, ('-', '--')):
             rows = [c for c in cells if c['bag'] == bag and c['latency_s'] == latency
                     and c['horizon_s'] == HORIZON_S]
@@ -262,11 +266,11 @@ def figure(cells, path):
                         [c['controllers'][name]['rms_ratio'] for c in rows], style,
                         marker='o', color=f'C{index}',
                         label=f'{name}' if latency == 0.0 else None)
-        ax.set_title(f'{bag} (dashed: 0.3 s latency)', fontsize=8)
+        ax.set_title(f'{bag}, horizon 32 s (dashed: 0.3 s latency)', fontsize=9)
         ax.set_xlabel('stroke / sd of point motion [-]')
         ax.set_ylabel('residual RMS / uncompensated RMS [-]')
         ax.grid(alpha=0.3)
-    axes[0][0].legend(fontsize=7)
+    axes.flat[0].legend(fontsize=8)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=120)
