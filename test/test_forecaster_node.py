@@ -21,8 +21,9 @@ from rosbags.typesys import get_typestore, Stores
 from ship_dmd_forecast.admd import ADMD
 from ship_dmd_forecast.augmentation import history_length
 from ship_dmd_forecast.bagio.resample import resample_bag
-from ship_dmd_forecast.ros.forecaster_node import _EventLog, ForecasterNode, INPUT_BATCH
+from ship_dmd_forecast.ros.forecaster_node import ForecasterNode, INPUT_BATCH
 from ship_dmd_forecast.ros.forecaster_node import limit_blas_threads
+from ship_dmd_forecast.ros.node_support import EventLog
 
 pytestmark = pytest.mark.ros
 
@@ -486,7 +487,7 @@ def test_each_kind_of_event_is_logged_once_then_throttled():
             self.lines.append(text)
 
     logger = Logger()
-    events = _EventLog(logger, period_s=0.2)
+    events = EventLog(logger, period_s=0.2)
     for _ in range(50):
         events.warn('nonfinite', 'rejected: nonfinite')
         events.warn('gap', 'reset: gap')

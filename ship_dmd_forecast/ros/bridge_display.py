@@ -34,23 +34,16 @@ import math
 import sys
 
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import WrenchStamped
-from nav_msgs.msg import Odometry
-from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
-from rclpy.serialization import deserialize_message
-from sensor_msgs.msg import JointState
 from ship_dmd_forecast.display import DisplayServer, DisplayState
-from ship_dmd_forecast.executable import ros_session, run_main, spin
-from ship_dmd_forecast.messages import fields_from_cdr, fields_from_message, NS, stamp_ns
-from ship_dmd_forecast.messages import TOPICS
+from ship_dmd_forecast.messages import NS, stamp_ns, TOPICS
+from ship_dmd_forecast.ros.node_support import decode_input, MESSAGE_TYPES, run_node
 from ship_dmd_forecast.variables import KindExtractor, resolve
 from std_msgs.msg import Float64
 from trajectory_msgs.msg import JointTrajectory
 
 NODE_NAME = 'bridge_display'
-MESSAGE_TYPES = {'odometry': Odometry, 'rudder': JointState, 'propeller': WrenchStamped}
 
 
 def _seconds(duration):
@@ -107,11 +100,7 @@ class BridgeDisplay(Node):
     def on_input(self, kind, raw):
         """Add one serialized motion input to the observations."""
         try:
-            decoded = fields_from_cdr(kind, raw)
-            if decoded is None:     # another encapsulation: rclpy decodes it
-                msg = deserialize_message(raw, MESSAGE_TYPES[kind])
-                decoded = stamp_ns(msg), fields_from_message(kind, msg)
-            stamp, fields = decoded
+            stamp, fields = decode_input(kind, raw)
             extractor = self._extractors[kind]
             if extractor.check(fields) is not None:
                 raise ValueError(extractor.check(fields))
@@ -153,21 +142,9 @@ class BridgeDisplay(Node):
         super().destroy_node()
 
 
-def _run(argv):
-    with ros_session(argv):
-        node = BridgeDisplay()
-        try:
-            executor = EventsExecutor()
-            executor.add_node(node)
-            spin(executor)
-        finally:
-            node.destroy_node()
-    return 0
-
-
 def main(args=None):
     """Serve the page until SIGINT or SIGTERM; return 0 (2 on a bad parameter)."""
-    return run_main(NODE_NAME, _run, args, handle_sigterm=False)
+    return run_node(NODE_NAME, BridgeDisplay, args, executor='events')
 
 
 if __name__ == '__main__':

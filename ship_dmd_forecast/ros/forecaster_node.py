@@ -65,102 +65,24 @@ import time
 
 from builtin_interfaces.msg import Duration, Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import WrenchStamped
-from nav_msgs.msg import Odometry
 import numpy as np
-from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
-                                ParameterType, SetParametersResult)
 from rclpy.clock import Clock, ClockType
-from rclpy.exceptions import InvalidParameterValueException
-from rclpy.executors import SingleThreadedExecutor
-from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
-from rclpy.qos import (DurabilityPolicy, HistoryPolicy, qos_profile_system_default, QoSProfile,
-                       ReliabilityPolicy)
-from rclpy.serialization import deserialize_message
-from sensor_msgs.msg import JointState
+from rclpy.lifecycle import TransitionCallbackReturn
 from ship_dmd_forecast.blas import limit_blas_threads
-from ship_dmd_forecast.config import PARAMETERS, SCHEMA, validate
+from ship_dmd_forecast.config import SCHEMA, validate
 from ship_dmd_forecast.engine import ForecastEngine
-from ship_dmd_forecast.executable import ros_session, run_main, spin
-from ship_dmd_forecast.messages import fields_from_cdr, fields_from_message, NS
-from ship_dmd_forecast.messages import stamp_from_cdr, stamp_ns
+from ship_dmd_forecast.messages import NS, stamp_from_cdr
+from ship_dmd_forecast.ros.node_support import ContractLifecycleNode, decode_input
+from ship_dmd_forecast.ros.node_support import MESSAGE_TYPES, qos_profile, run_node
 from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 NODE_NAME = 'forecaster'
 #: Input messages queued at most before the queue is offered to the engine (module notes).
 INPUT_BATCH = 64
-#: ROS message type of each input kind.
-MESSAGE_TYPES = {'odometry': Odometry, 'rudder': JointState, 'propeller': WrenchStamped}
-_ROS_TYPES = {int: ParameterType.PARAMETER_INTEGER, float: ParameterType.PARAMETER_DOUBLE,
-              bool: ParameterType.PARAMETER_BOOL, str: ParameterType.PARAMETER_STRING,
-              tuple: ParameterType.PARAMETER_STRING_ARRAY}
 
 
-def descriptor(parameter):
-    """
-    Return the ROS descriptor of a contract parameter, without its range.
-
-    The range goes in ``additional_constraints`` as words, and
-    :meth:`ForecasterNode.describe_parameter` reports it as an ``integer_range`` or
-    ``floating_point_range``. rclpy checks a stored range before the node's validation
-    callback and answers with a generic reason, so the stored descriptor leaves the range to
-    the contract, whose reason names the rule broken.
-    """
-    unit = f' [{parameter.unit}]' if parameter.unit else ''
-    return ParameterDescriptor(name=parameter.name, type=_ROS_TYPES[parameter.value_type],
-                               description=parameter.description + unit,
-                               additional_constraints=parameter.constraints,
-                               read_only=parameter.read_only)
-
-
-def _with_range(described, parameter):
-    if parameter.value_type is int:
-        described.integer_range = [IntegerRange(from_value=int(parameter.low),
-                                                to_value=int(parameter.high), step=1)]
-    elif parameter.value_type is float and parameter.high is not None:
-        described.floating_point_range = [FloatingPointRange(
-            from_value=float(parameter.low), to_value=float(parameter.high), step=0.0)]
-    return described
-
-
-def qos_profile(choice, depth):
-    """Return the QoS profile of an ``input_qos``/``output_qos`` choice with ``depth``."""
-    if choice == 'sensor_data':
-        return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
-                          reliability=ReliabilityPolicy.BEST_EFFORT,
-                          durability=DurabilityPolicy.VOLATILE)
-    if choice == 'reliable':
-        return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
-                          reliability=ReliabilityPolicy.RELIABLE,
-                          durability=DurabilityPolicy.VOLATILE)
-    return qos_profile_system_default
-
-
-class _EventLog:
-    """Log the first occurrence of each kind of event, then at most every ``period_s``."""
-
-    def __init__(self, logger, period_s=30.0):
-        """Wrap ``logger``."""
-        self._logger = logger
-        self._period = period_s
-        self._last = {}
-        self._suppressed = {}
-
-    def warn(self, kind, text):
-        """Log ``text`` unless ``kind`` was logged less than the period ago."""
-        now = time.monotonic()
-        last = self._last.get(kind)
-        if last is None or now - last >= self._period:
-            extra = self._suppressed.pop(kind, 0)
-            suffix = f' ({extra} more since the last report)' if extra else ''
-            self._logger.warning(text + suffix)
-            self._last[kind] = now
-        else:
-            self._suppressed[kind] = self._suppressed.get(kind, 0) + 1
-
-
-class ForecasterNode(LifecycleNode):
+class ForecasterNode(ContractLifecycleNode):
     """
     rclpy lifecycle node publishing ADMD forecasts; see the module documentation.
 
@@ -184,22 +106,9 @@ class ForecasterNode(LifecycleNode):
 
     def __init__(self, background_selection=True, **kwargs):
         """Declare and validate the parameters; configure and activate with ``autostart``."""
-        super().__init__(NODE_NAME, **kwargs)
+        super().__init__(NODE_NAME, SCHEMA, validate, **kwargs)
         self._background_selection = bool(background_selection)
-        try:
-            for parameter in PARAMETERS:
-                default = parameter.default
-                self.declare_parameter(parameter.name,
-                                       list(default) if parameter.value_type is tuple else default,
-                                       descriptor(parameter))
-        except InvalidParameterValueException as error:
-            raise ValueError(f'invalid parameter: {error}') from None
-        reason = validate(self._config())
-        if reason:
-            raise ValueError(f'invalid parameter: {reason}')
-        self.add_on_set_parameters_callback(self._check_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
-        self._events = _EventLog(self.get_logger())
         self.engine = None
         self._inputs = {}
         self._timer = None
@@ -210,24 +119,7 @@ class ForecasterNode(LifecycleNode):
         self._points = []
         self._points_key = None
         self._restarts = 0
-        self._configure_error = None
-        self.finalized = False
-        if self.get_parameter('autostart').value:
-            self.trigger_configure()
-            if self.engine is None:
-                raise ValueError(f'configuration failed: {self._configure_error}')
-            self.trigger_activate()
-
-    def describe_parameter(self, name):
-        """Return the descriptor of ``name``, with the contract's range where it has one."""
-        described = super().describe_parameter(name)
-        parameter = SCHEMA.get(name)
-        if parameter is None:
-            return described
-        copy = ParameterDescriptor()
-        for field in ParameterDescriptor.get_fields_and_field_types():
-            setattr(copy, field, getattr(described, field))
-        return _with_range(copy, parameter)
+        self._autostart()
 
     @property
     def internal_errors(self):
@@ -235,18 +127,8 @@ class ForecasterNode(LifecycleNode):
         return 0 if self.engine is None else self.engine.internal_errors
 
     # -- lifecycle -----------------------------------------------------------------------
-    def on_configure(self, state):
-        """Validate the parameters, build and warm up the engine, create the publishers."""
-        # rclpy turns an exception escaping a transition callback into ERROR without a word
-        try:
-            return self._configure()
-        except Exception as error:
-            self._release()
-            self._configure_error = f'{type(error).__name__}: {error}'
-            self.get_logger().error(f'configure failed: {self._configure_error}')
-            return TransitionCallbackReturn.FAILURE
-
     def _configure(self):
+        """Validate the parameters, build and warm up the engine, create the publishers."""
         config = self._config()
         try:
             self.engine = ForecastEngine(config, background=self._background_selection)
@@ -295,23 +177,8 @@ class ForecasterNode(LifecycleNode):
             self._timer = None
         return super().on_deactivate(state)
 
-    def on_cleanup(self, state):
-        """Drop the engine and the publishers."""
-        self._release()
-        return TransitionCallbackReturn.SUCCESS
-
-    def on_shutdown(self, state):
-        """Release everything before finalizing; :func:`main` then returns."""
-        self._release()
-        self.finalized = True
-        return TransitionCallbackReturn.SUCCESS
-
-    def on_error(self, state):
-        """Release everything; the node returns to unconfigured."""
-        self._release()
-        return TransitionCallbackReturn.SUCCESS
-
     def _release(self):
+        """Drop the engine and the publishers."""
         self._unsubscribe()
         self._queue = []
         self._refit_bound_ns = None
@@ -335,19 +202,6 @@ class ForecasterNode(LifecycleNode):
         super().destroy_node()
 
     # -- parameters ----------------------------------------------------------------------
-    def _config(self):
-        return {p.name: self.get_parameter(p.name).value for p in PARAMETERS}
-
-    def _check_parameters(self, parameters):
-        config = self._config()
-        for param in parameters:
-            if param.name in SCHEMA:
-                config[param.name] = param.value
-        reason = validate(config)
-        if reason:
-            return SetParametersResult(successful=False, reason=reason)
-        return SetParametersResult(successful=True)
-
     def _apply_parameters(self, parameters):
         changes = {p.name: p.value for p in parameters if p.name in SCHEMA}
         if self.engine is None:
@@ -421,11 +275,7 @@ class ForecasterNode(LifecycleNode):
         engine = self.engine
         try:
             try:
-                decoded = fields_from_cdr(kind, raw)
-                if decoded is None:     # another encapsulation: rclpy decodes it
-                    msg = deserialize_message(raw, MESSAGE_TYPES[kind])
-                    decoded = stamp_ns(msg), fields_from_message(kind, msg)
-                stamp, fields = decoded
+                stamp, fields = decode_input(kind, raw)
             except (ValueError, AttributeError, TypeError, IndexError) as error:
                 engine.reject_malformed(kind)
                 self._events.warn('malformed', f'rejected a malformed {kind} message: {error}')
@@ -543,44 +393,20 @@ class ForecasterNode(LifecycleNode):
                                 message=report.message, hardware_id='ship',
                                 values=[KeyValue(key=k, value=v) for k, v in report.values])
 
-    def publish_diagnostics(self):
-        """Publish /diagnostics (timer callback, while active)."""
-        try:
-            msg = DiagnosticArray()
-            msg.header.stamp = self.get_clock().now().to_msg()
-            msg.status = [self.diagnostics()]
-            self.pub_diagnostics.publish(msg)
-        except Exception as error:  # diagnostics must not stop the node
-            if self.engine is not None:
-                self.engine.internal_error()
-            self._events.warn('internal', f'diagnostics failed: {type(error).__name__}: {error}')
+    def _diagnostics_failed(self, error):
+        if self.engine is not None:
+            self.engine.internal_error()
+        self._events.warn('internal', f'diagnostics failed: {type(error).__name__}: {error}')
 
 
-def _make_executor(kind):
-    if kind == 'events':
-        from rclpy.experimental import EventsExecutor
-        return EventsExecutor()
-    return SingleThreadedExecutor()
-
-
-def _run(argv):
-    with ros_session(argv):
-        node = ForecasterNode()
-        try:
-            how = limit_blas_threads(node.get_parameter('blas_threads').value)
-            node.get_logger().info(f"BLAS threads: {node.get_parameter('blas_threads').value}"
-                                   f' ({how})')
-            executor = _make_executor(node.get_parameter('executor').value)
-            executor.add_node(node)
-            spin(executor, until=lambda: node.finalized, timeout_s=0.2)
-        finally:
-            node.destroy_node()
-    return 0
+def _limit_blas_threads(node):
+    how = limit_blas_threads(node.get_parameter('blas_threads').value)
+    node.get_logger().info(f"BLAS threads: {node.get_parameter('blas_threads').value} ({how})")
 
 
 def main(args=None):
     """Run the forecaster until SIGINT, SIGTERM or the shutdown transition; return 0, or 2."""
-    return run_main(NODE_NAME, _run, args, handle_sigterm=False)
+    return run_node(NODE_NAME, ForecasterNode, args, prepare=_limit_blas_threads, timeout_s=0.2)
 
 
 if __name__ == '__main__':

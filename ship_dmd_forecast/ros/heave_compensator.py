@@ -41,23 +41,16 @@ from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from nav_msgs.msg import Odometry
 import numpy as np
-from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
-import rclpy
-from rclpy._rclpy_pybind11 import RCLError
 from rclpy.clock import Clock, ClockType
-from rclpy.exceptions import InvalidParameterValueException
-from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
-from rclpy.serialization import deserialize_message
+from rclpy.lifecycle import TransitionCallbackReturn
 from sensor_msgs.msg import JointState
-from ship_dmd_forecast.compensator_config import JOINT, MOTIONS, PARAMETERS, SCHEMA, validate
+from ship_dmd_forecast.compensator_config import JOINT, MOTIONS, SCHEMA, validate
 from ship_dmd_forecast.control import HeaveCompensator, point_vertical_motion
 from ship_dmd_forecast.control.closed_loop import point_forecast, preview_at
-from ship_dmd_forecast.executable import ros_session, run_main, spin
 from ship_dmd_forecast.health import ERROR, fmt, LatencyLog, OK, WARN
-from ship_dmd_forecast.messages import fields_from_cdr, fields_from_message, NS, stamp_ns
-# the forecaster's ROS plumbing of a contract: descriptors, QoS choices, throttled log
-from ship_dmd_forecast.ros.forecaster_node import (_EventLog, _make_executor, _with_range,
-                                                   descriptor, qos_profile)
+from ship_dmd_forecast.messages import NS
+from ship_dmd_forecast.ros.node_support import ContractLifecycleNode, decode_input
+from ship_dmd_forecast.ros.node_support import qos_profile, run_node
 from ship_dmd_forecast.variables import KindExtractor, resolve
 from trajectory_msgs.msg import JointTrajectory
 
@@ -220,82 +213,27 @@ def _columns(names, values):
     return values[:, [names.index(m) for m in MOTIONS]]
 
 
-class HeaveCompensatorNode(LifecycleNode):
+class HeaveCompensatorNode(ContractLifecycleNode):
     """
     rclpy lifecycle node commanding a heave compensator; see the module documentation.
 
-    Parameters
-    ----------
-    **kwargs
-        Passed to :class:`rclpy.lifecycle.LifecycleNode` (e.g. ``parameter_overrides``).
-
-    Raises
-    ------
-    ValueError
-        If the initial parameter values are invalid, or ``autostart`` is set and the
-        configuration fails.
-
+    ``**kwargs`` and the ValueError of a bad parameter or a failed ``autostart``: as
+    :class:`~ship_dmd_forecast.ros.node_support.ContractLifecycleNode`.
     """
 
     def __init__(self, **kwargs):
         """Declare and validate the parameters; configure and activate with ``autostart``."""
-        super().__init__(NODE_NAME, **kwargs)
-        try:
-            for parameter in PARAMETERS:
-                self.declare_parameter(parameter.name, parameter.default, descriptor(parameter))
-        except InvalidParameterValueException as error:
-            raise ValueError(f'invalid parameter: {error}') from None
-        reason = validate(self._config())
-        if reason:
-            raise ValueError(f'invalid parameter: {reason}')
-        self.add_on_set_parameters_callback(self._check_parameters)
-        self._events = _EventLog(self.get_logger())
+        super().__init__(NODE_NAME, SCHEMA, validate, **kwargs)
         self.compensator = None
         self.preview_source = None
         self._active_subscriptions = []
         self._active_timers = []
         self._lifecycle_publishers = []
-        self._configure_error = None
-        self.finalized = False
-        if self.get_parameter('autostart').value:
-            self.trigger_configure()
-            if self.compensator is None:
-                raise ValueError(f'configuration failed: {self._configure_error}')
-            self.trigger_activate()
-
-    def describe_parameter(self, name):
-        """Return the descriptor of ``name``, with the contract's range where it has one."""
-        described = super().describe_parameter(name)
-        parameter = SCHEMA.get(name)
-        if parameter is None:
-            return described
-        copy = ParameterDescriptor()
-        for field in ParameterDescriptor.get_fields_and_field_types():
-            setattr(copy, field, getattr(described, field))
-        return _with_range(copy, parameter)
-
-    def _config(self):
-        return {p.name: self.get_parameter(p.name).value for p in PARAMETERS}
-
-    def _check_parameters(self, parameters):
-        config = self._config()
-        config.update({p.name: p.value for p in parameters if p.name in SCHEMA})
-        reason = validate(config)
-        return SetParametersResult(successful=reason is None, reason=reason or '')
+        self._autostart()
 
     # -- lifecycle -----------------------------------------------------------------------
-    def on_configure(self, state):
-        """Build the MPC, reset the counters and create the publishers."""
-        try:
-            self._configure()
-            return TransitionCallbackReturn.SUCCESS
-        except Exception as error:     # rclpy hides an exception escaping a transition
-            self._release()
-            self._configure_error = f'{type(error).__name__}: {error}'
-            self.get_logger().error(f'configure failed: {self._configure_error}')
-            return TransitionCallbackReturn.FAILURE
-
     def _configure(self):
+        """Build the MPC, reset the counters and create the publishers."""
         c = self._config()
         self.dt = 1.0 / c['rate_hz']
         self._dt_ns = int(round(self.dt * NS))
@@ -328,6 +266,7 @@ class HeaveCompensatorNode(LifecycleNode):
             f"compensating point ({c['point_x_m']:g}, {c['point_y_m']:g}) m at "
             f"{c['rate_hz']:g} Hz, horizon {c['horizon_s']:g} s, stroke {c['stroke_m']:g} m,"
             f" {c['max_velocity_m_s']:g} m/s, {c['max_acceleration_m_s2']:g} m/s^2")
+        return TransitionCallbackReturn.SUCCESS
 
     def on_activate(self, state):
         """Subscribe, start the control timer (node clock) and /diagnostics (steady clock)."""
@@ -354,22 +293,6 @@ class HeaveCompensatorNode(LifecycleNode):
         self._stop()
         return super().on_deactivate(state)
 
-    def on_cleanup(self, state):
-        """Drop the MPC and the publishers."""
-        self._release()
-        return TransitionCallbackReturn.SUCCESS
-
-    def on_shutdown(self, state):
-        """Release everything before finalizing; :func:`main` then returns."""
-        self._release()
-        self.finalized = True
-        return TransitionCallbackReturn.SUCCESS
-
-    def on_error(self, state):
-        """Release everything; the node returns to unconfigured."""
-        self._release()
-        return TransitionCallbackReturn.SUCCESS
-
     def _stop(self):
         for subscription in self._active_subscriptions:
             self.destroy_subscription(subscription)
@@ -378,6 +301,7 @@ class HeaveCompensatorNode(LifecycleNode):
         self._active_subscriptions, self._active_timers = [], []
 
     def _release(self):
+        """Drop the MPC and the publishers."""
         self._stop()
         for publisher in self._lifecycle_publishers:
             if hasattr(publisher, 'handle'):
@@ -397,11 +321,7 @@ class HeaveCompensatorNode(LifecycleNode):
             return
         try:
             try:
-                decoded = fields_from_cdr('odometry', raw)
-                if decoded is None:     # another encapsulation: rclpy decodes it
-                    msg = deserialize_message(raw, Odometry)
-                    decoded = stamp_ns(msg), fields_from_message('odometry', msg)
-                stamp, fields = decoded
+                stamp, fields = decode_input('odometry', raw)
             except (ValueError, TypeError, AttributeError) as error:
                 self._reject('odometry', 'malformed', str(error))
                 return
@@ -598,38 +518,13 @@ class HeaveCompensatorNode(LifecycleNode):
                                 message=message, hardware_id='ship',
                                 values=[KeyValue(key=k, value=v) for k, v in values])
 
-    def publish_diagnostics(self):
-        """Publish /diagnostics (timer callback, while active)."""
-        try:
-            msg = DiagnosticArray()
-            msg.header.stamp = self.get_clock().now().to_msg()
-            msg.status = [self.diagnostics()]
-            self.pub_diagnostics.publish(msg)
-        except Exception as error:  # diagnostics must not stop the node
-            self._internal_error('diagnostics', error)
-
-
-def _run(argv):
-    with ros_session(argv):
-        node = HeaveCompensatorNode()
-        try:
-            executor = _make_executor(node.get_parameter('executor').value)
-            executor.add_node(node)
-            try:
-                spin(executor, until=lambda: node.finalized, timeout_s=0.2)
-            except RCLError:
-                # SIGINT/SIGTERM shut the context down while the single-threaded executor
-                # built its wait set: a clean stop; anything else is a bug
-                if rclpy.ok():
-                    raise
-        finally:
-            node.destroy_node()
-    return 0
+    def _diagnostics_failed(self, error):
+        self._internal_error('diagnostics', error)
 
 
 def main(args=None):
     """Run the compensator until SIGINT, SIGTERM or the shutdown transition; return 0, or 2."""
-    return run_main(NODE_NAME, _run, args, handle_sigterm=False)
+    return run_node(NODE_NAME, HeaveCompensatorNode, args, timeout_s=0.2)
 
 
 if __name__ == '__main__':

@@ -26,12 +26,11 @@ import math
 import sys
 
 import numpy as np
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from scipy.stats import norm
-from ship_dmd_forecast.executable import ros_session, run_main, spin
 from ship_dmd_forecast.messages import NS
+from ship_dmd_forecast.ros.node_support import run_node
 from trajectory_msgs.msg import JointTrajectory
 
 
@@ -204,21 +203,9 @@ class RollMonitor(Node):
             self._report(self.probability)
 
 
-def _run(argv):
-    with ros_session(argv):
-        node = RollMonitor()
-        try:
-            executor = SingleThreadedExecutor()
-            executor.add_node(node)
-            spin(executor)
-        finally:
-            node.destroy_node()
-    return 0
-
-
 def main(args=None):
     """Run the monitor until SIGINT or SIGTERM; return 0 (2 on a bad parameter)."""
-    return run_main('roll_monitor', _run, args, handle_sigterm=False)
+    return run_node('roll_monitor', RollMonitor, args, executor='single_threaded')
 
 
 if __name__ == '__main__':
