@@ -210,3 +210,49 @@ def test_sigterm_stops_looping_replay_and_forecaster_cleanly(tmp_path):
     log = procs.log('forecaster')
     assert 'Traceback' not in log
     assert 'time_jump' in log     # the loop was seen as a jump back in time, and survived
+
+
+COUNTER = """
+import sys, rclpy
+from nav_msgs.msg import Odometry
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+rclpy.init()
+node = rclpy.create_node('counter')
+count = [0]
+def on(msg):
+    count[0] += 1
+    print(count[0], flush=True)
+node.create_subscription(Odometry, '/ship/odometry', on,
+                         QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE))
+rclpy.spin(node)
+"""
+
+
+@pytest.mark.parametrize('linger', [0, 30])
+def test_replay_lingers_until_a_stalled_subscriber_has_every_message(tmp_path, linger):
+    """A subscriber stalled past the replay's end gets every message only with ``--linger``."""
+    import sys
+    replay = ros2_run('replay', str(BAG), '--rate', '4', '--duration', '10', '--topics',
+                      '/ship/odometry', '--depth', '5000', '--wait-subscribers', '30',
+                      '--linger', str(linger))
+    with Processes(tmp_path) as procs:
+        counter = procs.start('counter', [sys.executable, '-c', COUNTER])
+        replayer = procs.start('replay', replay)
+        deadline = time.monotonic() + 60
+        while not procs.log('counter').strip() and time.monotonic() < deadline:
+            time.sleep(0.05)
+        counter.send_signal(signal.SIGSTOP)          # a host too busy to run the subscriber
+        while 'published' not in procs.log('replay') and time.monotonic() < deadline:
+            time.sleep(0.05)
+        time.sleep(1.0)
+        counter.send_signal(signal.SIGCONT)
+        assert replayer.wait(60) == 0, procs.log('replay')
+        time.sleep(2.0)
+        received = int(procs.log('counter').split()[-1])
+        published = int(procs.log('replay').split('published ')[1].split()[0])
+        assert procs.stop('counter', signal.SIGINT) is not None
+    if linger:
+        assert 'replay: all acknowledged' in procs.log('replay')
+        assert received == published == 1000
+    else:
+        assert received < published            # what it had not received died with replay
