@@ -124,14 +124,22 @@ def run_record(label, values, dt, names, args, first_origin_wave=0, last_origin_
     rng = np.random.default_rng(args.seed)
     began = time.perf_counter()
     forecaster = AutoForecaster(samples_per_wave=wave, now=NOW)
+    refit_s, assess_s = [], []
     for count, origin in enumerate(origins):
         history = values[origin - history_samples:origin]
         future = values[origin:origin + steps]
+        tic = time.perf_counter()
         if count % RESELECT_EVERY:
             forecaster.refit(history, dt)
+            forecaster.forecast(steps), forecaster.interval(steps)
+            refit_s.append(time.perf_counter() - tic)
         else:
             forecaster.fit(history, dt)
+        tic = time.perf_counter()
         paths = forecaster.sample_paths(steps, args.paths, seed=origin)
+        assess(paths, names, dt, history, table[0][1], wave * dt, CONFIDENCE,
+               mean_samples=MEAN_WAVES * wave)
+        assess_s.append(time.perf_counter() - tic)
         baseline = independent_paths(forecaster, steps, args.paths, rng)
         for name, limits, t_op_waves, within_waves in table:
             t_op = t_op_waves * wave * dt
@@ -159,7 +167,9 @@ def run_record(label, values, dt, names, args, first_origin_wave=0, last_origin_
                 row['clim'].append(climatology(start_within_s=horizon, t_op_s=t_op, **common))
     seconds = time.perf_counter() - began
     print(f'{label}: {len(origins)} origins, dt {dt:.4f} s, history {history_samples // wave} '
-          f'waves, {seconds:.0f} s', flush=True)
+          f'waves, {seconds:.0f} s; per origin, median: sample_paths + assess '
+          f'{1e3 * np.median(assess_s):.1f} ms against refit + forecast + interval '
+          f'{1e3 * np.median(refit_s):.1f} ms (the per-wave work of the node)', flush=True)
     return {name: {k: np.asarray(v, dtype=float) for k, v in row.items()}
             for name, row in out.items()}
 
@@ -266,8 +276,11 @@ def figure(figure_rows, path):
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
-    fig, axes = plt.subplots(1, len(figure_rows), figsize=(4 * len(figure_rows), 4.2),
+    fig, axes = plt.subplots(1, len(figure_rows), figsize=(4 * len(figure_rows), 4.8),
                              sharey=True)
+    labels = list(dict.fromkeys(label for rows in figure_rows.values() for label, _ in rows))
+    colours = dict(zip(labels, plt.get_cmap('tab20').colors))
+    colours['all records'] = 'black'
     for ax, (name, records) in zip(np.atleast_1d(axes), figure_rows.items()):
         ax.plot([0, 1], [0, 1], color='0.6', lw=1)
         ax.fill_between([0, 1], [-0.1, 0.9], [0.1, 1.1], color='0.9')
@@ -275,11 +288,13 @@ def figure(figure_rows, path):
             kept = [(m, f) for m, f, c in bins if c >= MIN_BIN]
             if kept:
                 m, f = zip(*kept)
-                ax.plot(m, f, marker='o', ms=3, lw=1, label=label)
+                ax.plot(m, f, marker='o', ms=3, lw=2 if label == 'all records' else 1,
+                        color=colours[label], label=label)
         ax.set(title=name, xlabel='forecast probability', xlim=(0, 1), ylim=(0, 1))
     np.atleast_1d(axes)[0].set_ylabel(f'observed frequency (bins >= {MIN_BIN} windows)')
-    np.atleast_1d(axes)[-1].legend(fontsize=6, loc='upper left')
-    fig.tight_layout()
+    handles = [plt.Line2D([], [], color=colours[label], marker='o', ms=3) for label in labels]
+    fig.legend(handles, labels, fontsize=7, loc='lower center', ncol=6)
+    fig.tight_layout(rect=(0, 0.1, 1, 1))
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
     print(f'figure: {path}')
