@@ -640,7 +640,8 @@ def test_float32_steps_closed_forms():
 
 @pytest.mark.parametrize('name', SHORT_BAGS)
 def test_short_bags_regenerate(regenerated, name):
-    """Regenerate a short bag: its files, topics, stamps and metadata and nearly all values agree.
+    """
+    Regenerate a short bag: files, topics, stamps, metadata and nearly all values agree.
 
     The values lie within one float32 step of the committed ones, at most 1e-4 of them
     changed. On the machine that wrote the committed bags the regeneration is bit for bit;

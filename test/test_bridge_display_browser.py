@@ -217,8 +217,9 @@ def test_live_replay_changes_the_page_and_gives_the_readme_screenshot(chromium_p
             url = found and found.group(1)
             time.sleep(0.2)
         assert url, procs.log('bridge_display')
-        replay = procs.start('replay', ros2_run('replay', str(ROOT / 'bags' / '5415m_short'), '--rate',
-                                       '10', '--clock', '--wait-subscribers', '20'))
+        replay = procs.start('replay', ros2_run('replay', str(ROOT / 'bags' / '5415m_short'),
+                                                '--rate', '10', '--clock',
+                                                '--wait-subscribers', '20'))
         with Chromium(1280, 1000, executable=chromium_path) as browser:
             doms, rolls = [], []
             for _ in range(2):
