@@ -360,7 +360,9 @@ def test_auto_method_with_background_selection(ros_context, synthetic_bag, backg
         messages = list(bag_messages(synthetic_bag))
         for start in range(0, len(messages), 200):
             feed(node, messages[start:start + 200])
-            time.sleep(0.05)            # messages arrive over time; the worker catches up
+            # messages arrive over time and the worker catches up; waiting for its job keeps
+            # the count of forecasts independent of the host's load
+            assert node.engine.wait_for_selection(timeout_s=120)
         trajectories = node.pub_trajectory.messages
         assert len(trajectories) >= 5 and len(upper.messages) == len(trajectories)
         for traj, low, high in zip(trajectories, lower.messages, upper.messages):
