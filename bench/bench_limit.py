@@ -18,7 +18,8 @@ Usage: ``python bench/bench_limit.py [--bags 5415m_course_keeping] [--bag-paths 
 ``auto_selection.LONG_HISTORY_CANDIDATES``). ``--bag-paths`` takes bags not committed (e.g.
 ``make_bags --only 5415m_course_keeping --seed 77 --out /tmp/x``; the configuration is
 chosen by the folder's name, ``5415m`` or ``kcs``). ``--profile W`` prints the cProfile of
-one auto fit on ``W`` waves. ``--tree`` imports ``ship_dmd_forecast`` from another checkout (code before a change).
+one auto fit on ``W`` waves. ``--tree`` imports ``ship_dmd_forecast`` from another checkout
+(code before a change).
 """
 import argparse
 import cProfile
