@@ -15,7 +15,9 @@ NOW 1, 2 and 4 for both. Prints Markdown.
 
 Usage: ``python bench/bench_short_history.py [--windows 40] [--seed 7]
 [--bags 5415m_short_crested 5415m_course_keeping_noisy] [--histories 12 24 64]
-[--tree DIR] [--figure PNG]`` (``--tree``: import ``ship_dmd_forecast`` from another
+[--bag-root DIR] [--tree DIR] [--figure PNG]`` (``--bag-root``: bags simulated with
+another simulator seed, e.g. by ``ship_dmd_forecast.bagio.make_bags --out DIR --seed
+4242``; KCS bags report z as heave; ``--tree``: import ``ship_dmd_forecast`` from another
 checkout, e.g. the code before a change, to compare on the same windows; ``--figure``: skill
 and coverage against the history length, needs matplotlib).
 """
@@ -34,9 +36,11 @@ NOWS = (1, 2, 4)
 LEVEL = 0.9
 #: Bag -> configuration name.
 BAGS = {'5415m_course_keeping': '5415m', '5415m_course_keeping_noisy': '5415m',
-        '5415m_short_crested': '5415m'}
-#: The variables reported one by one, and the step window in waves.
+        '5415m_short_crested': '5415m', 'kcs_irregular': 'kcs', 'kcs_turning_circle': 'kcs',
+        'kcs_basin': 'kcs'}
+#: The variables reported one by one (KCS calls heave z), and the step window in waves.
 REPORTED = ('heave', 'roll', 'pitch')
+ALIASES = {'heave': 'z'}
 STEP_WAVES = 8
 STEP_LIMIT = 3.0
 
@@ -49,16 +53,17 @@ def arguments():
     parser.add_argument('--bags', nargs='+',
                         default=['5415m_short_crested', '5415m_course_keeping_noisy'])
     parser.add_argument('--histories', nargs='+', type=int, default=[12, 24, 64])
+    parser.add_argument('--bag-root', type=pathlib.Path, default=ROOT / 'bags')
     parser.add_argument('--tree', type=pathlib.Path, default=None)
     parser.add_argument('--figure', type=pathlib.Path, default=None)
     return parser.parse_args()
 
 
-def load(name):
+def load(name, root):
     """Return the grid values (T, n), the step [s] and the variable names of a bag."""
     from ship_dmd_forecast.evaluation.cli import load_bag, read_config
     config = read_config(ROOT / 'config' / f'{BAGS[name]}.yaml')
-    series = load_bag(ROOT / 'bags' / name, config)
+    series = load_bag(root / name, config)
     return np.asarray(series.values, dtype=float), float(series.dt), list(series.names)
 
 
@@ -100,16 +105,16 @@ def main():
     """Print the tables."""
     args = arguments()
     print(f'{args.windows} windows per bag and history, seed {args.seed}, bags '
-          f'{", ".join(args.bags)}; code from {args.tree or ROOT}\n')
+          f'{", ".join(args.bags)} from {args.bag_root}; code from {args.tree or ROOT}\n')
     rows, totals, summary = [], [], []
-    bags = [load(bag) for bag in args.bags]
+    bags = [load(bag, args.bag_root) for bag in args.bags]
     names = bags[0][2]
     for waves in args.histories:
         cells = [run(values, dt, waves, args.windows, args.seed + b)
                  for b, (values, dt, _) in enumerate(bags)]
         scores = {key: np.concatenate([cell[0][key] for cell in cells]) for key in cells[0][0]}
         length = cells[0][1]
-        pick = [names.index(name) for name in REPORTED]
+        pick = [names.index(name if name in names else ALIASES[name]) for name in REPORTED]
         step, band = scores['step'][:, pick], scores['band'][:, pick]
         auto4, var4 = scores['auto'][:, -1][:, pick], scores['var'][:, -1][:, pick]
 

@@ -54,8 +54,8 @@ import numpy as np
 
 from .admd import ModalTable
 from .auto_calibration import (CALIBRATION_FRACTION, calibration_origins,
-                               conformal_calibration, conformal_factor, newey_west_variance,
-                               RECENCY_HALF_LIFE)
+                               conformal_calibration, conformal_factor,
+                               EFFECTIVE_SCORE_LEADS, newey_west_variance, RECENCY_HALF_LIFE)
 from .auto_climatology import (BLEND_LEADS, CLIMATE_WAVES, climatological_centre,
                                climatological_forecast,
                                climatological_half_width, largest_step, MAX_STEP_RATIO,
@@ -577,7 +577,10 @@ class AutoForecaster:
 
     def _half_width(self, steps, level):
         """Return the conformal half-width capped by the climatological one, (steps, n)."""
-        factor = conformal_factor(self._scores, self._cumulative, level)
+        # the new forecast is one effective score: a quarter wave of leads
+        # (docs/decisions/auto.md#effective-scores)
+        factor = conformal_factor(self._scores, self._cumulative, level,
+                                  EFFECTIVE_SCORE_LEADS * self.samples_per_wave / 32)
         factor = np.repeat(factor, self.samples_per_wave, axis=0)[:steps]
         with np.errstate(invalid='ignore'):          # inf * 0 (a constant channel): inf
             half = np.where(np.isinf(factor), np.inf, factor * self._scale[:steps])

@@ -18,6 +18,8 @@ Key decisions (each measured there):
   new residual is by a scale that does not contain it (``#intervals``).
 * Origins are weighted by recency, the weight halving every :data:`RECENCY_HALF_LIFE` waves
   (weighted conformal prediction, Barber et al. 2023) (``#recency-weights``).
+* The finite-sample rank counts the new forecast as one effective score, a quarter wave of
+  leads (:data:`EFFECTIVE_SCORE_LEADS`), not one lead (``#effective-scores``).
 * Block-out scales (h-block) were tried and not used (``#block-out-scales``).
 """
 import numpy as np
@@ -29,6 +31,10 @@ CALIBRATION_FRACTION = 0.75
 MIN_CALIBRATION_ORIGINS = 8
 #: Waves back from the newest calibration origin over which an origin's weight halves.
 RECENCY_HALF_LIFE = 8.0
+#: Leads, in 32nds of a wave, of one origin's errors that count as one effective score in
+#: the finite-sample rank of the intervals (errors of a wave-like signal decorrelate within
+#: about a quarter period).
+EFFECTIVE_SCORE_LEADS = 8
 
 
 def newey_west_variance(differences, bandwidth):
@@ -130,14 +136,16 @@ def conformal_calibration(residuals, valid, origins, samples_per_wave, now):
                       axis=-1))
 
 
-def conformal_factor(scores, cumulative, level):
+def conformal_factor(scores, cumulative, level, block=1.0):
     """
     Half-width factor per wave and variable, (now, n): the weighted conformal quantile.
 
-    The smallest score whose cumulative weight reaches ``level (W + 1)`` (the new forecast
-    counts as one more score with the newest origin's weight, 1); inf where there is none.
+    The smallest score whose cumulative weight reaches ``level (W + block)``: the new
+    forecast counts as ``block`` more scores with the newest origin's weight, 1 (the
+    finite-sample rank of Barber et al. 2023; ``block`` > 1 when neighbouring leads of one
+    origin are one effective score); inf where there is none.
     """
-    needed = level * (cumulative[..., -1] + 1.0)                         # (now, n)
+    needed = level * (cumulative[..., -1] + block)                       # (now, n)
     index = np.sum(cumulative < needed[..., None], axis=-1)
     usable = index < scores.shape[-1]
     return np.where(usable, np.take_along_axis(
