@@ -151,8 +151,11 @@ def climatological_half_width(x, steps, drifting, level, window):
     if np.any(drifting):
         starts = max(1, x.shape[0] - steps)
         lead = np.minimum(np.arange(1, steps + 1), x.shape[0] - 1)
-        moved = x[np.arange(starts)[None, :] + lead[:, None]][..., drifting]    # (H, S, d)
-        half[:, drifting] = np.quantile(np.abs(moved - x[:starts, drifting]), level, axis=1)
+        # the drifting columns only, each contiguous over time: the quantile is the cost
+        positions = np.ascontiguousarray(x[:, drifting].T)                      # (d, T)
+        moved = positions[:, np.arange(starts)[None, :] + lead[:, None]]        # (d, H, S)
+        changes = np.abs(moved - positions[:, None, :starts])
+        half[:, drifting] = np.quantile(changes, level, axis=2).T
     return half
 
 
