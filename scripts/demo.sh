@@ -4,7 +4,8 @@
 #
 # The README's demo: replay 1600 s of the long 5415M bag (about 97 encounter waves, at 35x,
 # with /clock) into the forecaster, so that its last live scores (the mean of the last 20
-# forecasts) are those of a full 64-wave history; record its outputs to an MCAP bag, print a live summary, the live skill against
+# forecasts) rest on at least the headline's 64 waves of history (history_waves is 256);
+# record its outputs to an MCAP bag, print a live summary, the live skill against
 # the live window-mean baseline and the roll monitor's view, then draw one forecast against
 # the realised motions. Run it through scripts/isolated.sh after `make build` (`make demo`
 # does both). Output: results/demo/.
