@@ -34,7 +34,8 @@ node uses; the parameter file is validated by the node's contract
   persistence with paired tests, the auto forecaster's interval coverage and width,
   metric consistency, modal analysis;
 * ``provenance.json``: bags (paths, SHA-256, run metadata), seed, design, versions;
-* ``figures/``: the paper's six figure families per bag, and ``report.md``.
+* ``figures/``: the paper's six figure families per bag, ``short_history.png`` (skill and
+  coverage at 12, 24 and 64 waves of history, :mod:`.short_history`), and ``report.md``.
 
 Exit status: 0 on success, 2 on bad input (unreadable or corrupt bag, missing topics, a
 record too short for the requested windows, bad options), with a one-line message.
@@ -52,6 +53,8 @@ import sys
 
 import numpy as np
 
+from . import short_history
+from .results import AUTO
 from .. import evaluation as study
 from ..bagio import convert
 from ..bagio.convert import add_table_options
@@ -310,6 +313,10 @@ def _parser():
     parser.add_argument('--modal-waves', type=int, default=8,
                         help='waves per modal-analysis window (default 8)')
     parser.add_argument('--no-modal', action='store_true', help='skip the modal analysis')
+    parser.add_argument('--short-history-windows', type=int, default=short_history.WINDOWS,
+                        help='windows per bag at each of 12, 24 and 64 waves of history in '
+                             f'the short-history section (default {short_history.WINDOWS}; '
+                             '0 skips it; run when auto is among the methods)')
     parser.add_argument('--no-figures', action='store_true',
                         help='skip figures and report.md (no matplotlib needed)')
     parser.add_argument('--progress', dest='progress', action='store_true', default=None,
@@ -340,6 +347,9 @@ def _run(args, argv):
                                paper_setup=_paper_setup(config))
     if args.workers is not None and args.workers < 1:
         raise ValueError(f'--workers must be >= 1, got {args.workers}')
+    if args.short_history_windows < 0:
+        raise ValueError('--short-history-windows must be >= 0, '
+                         f'got {args.short_history_windows}')
     labels = [pathlib.Path(bag).resolve() for bag in args.bags]
     if len(set(labels)) != len(labels):
         raise ValueError('a bag is given twice')
@@ -392,6 +402,9 @@ def _write_summaries(args, argv, config, design, series, result, rows, started, 
     """Write summary.json, provenance.json, the figures and report.md; print the headline."""
     summary = study.summarize(result)
     summary['configured_setup'] = _configured_setup(summary, config)
+    if args.short_history_windows and AUTO in design.methods:
+        summary['short_history'] = short_history.short_history_section(
+            series, design.samples_per_wave, args.short_history_windows, args.seed)
     (out / 'summary.json').write_text(json.dumps(summary, indent=1, default=_json) + '\n',
                                       encoding='utf-8')
     provenance = {
@@ -412,6 +425,9 @@ def _write_summaries(args, argv, config, design, series, result, rows, started, 
     if not args.no_figures:
         from .figures import write_figures, write_report
         figures = write_figures(result, summary, out / 'figures')
+        if 'short_history' in summary:
+            short_history.write_short_history_figure(summary['short_history'],
+                                                     out / 'figures' / 'short_history.png')
         write_report(result, summary, provenance, figures, out)
     print(_headline_text(summary, result))
 
