@@ -36,7 +36,8 @@ measurement and command in ``docs/decisions/auto.md``:
   the undamped backtests, calibration the damped ones (``#bounded-forecasts``).
 * Shrinkage toward the naive forecast is optional and off (``#shrinkage``).
 * Intervals: normalised split conformal on late backtest origins, leave-one-origin-out
-  scores, recency weights with an 8-wave half-life (``#intervals``, ``#recency-weights``).
+  scores, recency weights with an 8-wave half-life, the new forecast one effective score of
+  a quarter wave of leads (``#intervals``, ``#recency-weights``, ``#effective-scores``).
 * Refit keeps the selection and calibration and costs a few VAR fits (``#refit``); held-out
   skill against the VAR baseline is in ``#held-out-check``.
 * Fit for a controller from the minimum history on (:mod:`ship_dmd_forecast.auto_climatology`,
