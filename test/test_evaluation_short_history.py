@@ -111,3 +111,6 @@ def test_evaluate_writes_the_section_and_its_figure(tmp_path, windows):
     assert np.all(np.isfinite(cell['auto_nrmse'] + cell['var_nrmse'] + [cell['coverage']]))
     assert section['bags']['sea']['64']['windows'] == 0
     assert (out / 'figures' / 'short_history.png').read_bytes()[:4] == b'\x89PNG'
+    report = (out / 'report.md').read_text()
+    assert '## Short history' in report and 'figures/short_history.png' in report
+    assert f'| sea | 12 | 4 | {cell["auto_nrmse"][0]:.3f}/' in report

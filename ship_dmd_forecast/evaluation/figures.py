@@ -31,6 +31,7 @@ import pathlib
 
 import numpy as np
 
+from . import short_history
 from .comparison import headline_lines, METHOD_NAMES, skill_table
 from .results import AUTO, DMD, window_scores
 
@@ -467,6 +468,7 @@ def write_report(result, summary, provenance, figures, folder):
         for path in figures.get(label, []):
             relative = pathlib.Path(path).relative_to(folder)
             lines += [f'![{relative.stem}]({relative.as_posix()})', '']
+    lines += short_history.report_lines(summary)
     lines += ['## Provenance', '', f'- command: `{" ".join(provenance["command"])}`',
               f'- versions: {provenance["versions"]}', '']
     for bag in provenance['bags']:

@@ -11,8 +11,8 @@ windows of the NRMSE averaged over variables at NOW 1, 2 and 4 waves (each varia
 normalised by its deviation over the horizon, :func:`ship_dmd_forecast.metrics.nrmse`), and
 the coverage of auto's 90 % band over the 4 waves after each window, for all variables and
 per variable. :func:`write_short_history_figure` draws both against the history length.
-``evaluate`` writes the section into ``summary.json`` (key ``short_history``) and the figure
-to ``figures/short_history.png``.
+``evaluate`` writes the section into ``summary.json`` (key ``short_history``), the figure
+to ``figures/short_history.png`` and a table into ``report.md`` (:func:`report_lines`).
 
 Key decisions:
 
@@ -118,6 +118,30 @@ def short_history_section(series, samples_per_wave, windows=WINDOWS, seed=0,
                                                  inside.mean(axis=(0, 1)).tolist()))}
         section['bags'][record.label] = cells
     return section
+
+
+def report_lines(summary):
+    """Markdown lines of the section for ``report.md`` (none if the summary lacks it)."""
+    section = summary.get('short_history')
+    if not section:
+        return []
+    lines = ['## Short history', '',
+             f'auto against the VAR baseline on {section["windows"]} random windows per bag '
+             f'and history length: median NRMSE (averaged over variables) at NOW '
+             f'{"/".join(map(str, section["nows_waves"]))} waves, coverage of the '
+             f'{section["level"]:.0%} band over {max(section["nows_waves"])} waves.', '',
+             '| bag | history [waves] | windows | auto NRMSE | VAR NRMSE | coverage |',
+             '|---|---|---|---|---|---|']
+    for label, cells in section['bags'].items():
+        for waves, cell in cells.items():
+            if cell['windows'] == 0:
+                lines.append(f'| {label} | {waves} | 0 (record too short) | - | - | - |')
+                continue
+            auto, var = ('/'.join(f'{v:.3f}' for v in cell[key])
+                         for key in ('auto_nrmse', 'var_nrmse'))
+            lines.append(f'| {label} | {waves} | {cell["windows"]} | {auto} | {var} | '
+                         f'{cell["coverage"]:.3f} |')
+    return lines + ['', '![short_history](figures/short_history.png)', '']
 
 
 def write_short_history_figure(section, path):
