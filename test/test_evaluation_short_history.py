@@ -9,8 +9,8 @@ import pytest
 from ship_dmd_forecast.auto import AutoForecaster
 from ship_dmd_forecast.baselines import VAR
 from ship_dmd_forecast.evaluation import cli, Series
-from ship_dmd_forecast.evaluation.short_history import (short_history_section,
-                                                        write_short_history_figure)
+from ship_dmd_forecast.evaluation.figures import write_short_history_figure
+from ship_dmd_forecast.evaluation.short_history import short_history_section
 
 SPW = 8
 DT = 0.5

@@ -423,11 +423,11 @@ def _write_summaries(args, argv, config, design, series, result, rows, started, 
     (out / 'provenance.json').write_text(json.dumps(provenance, indent=1, default=_json) + '\n',
                                          encoding='utf-8')
     if not args.no_figures:
-        from .figures import write_figures, write_report
+        from .figures import write_figures, write_report, write_short_history_figure
         figures = write_figures(result, summary, out / 'figures')
         if 'short_history' in summary:
-            short_history.write_short_history_figure(summary['short_history'],
-                                                     out / 'figures' / 'short_history.png')
+            write_short_history_figure(summary['short_history'],
+                                       out / 'figures' / 'short_history.png')
         write_report(result, summary, provenance, figures, out)
     print(_headline_text(summary, result))
 

@@ -476,3 +476,36 @@ def write_report(result, summary, provenance, figures, folder):
         lines.append(f'- {bag["label"]}: {bag["bag"]} ({storage})')
     (folder / 'report.md').write_text('\n'.join(lines) + '\n', encoding='utf-8')
     return folder / 'report.md'
+
+
+def write_short_history_figure(section, path):
+    """Plot median NRMSE at NOW 4 (auto, VAR) and coverage against the history; PNG."""
+    plt = _pyplot()
+    fig, (skill, cover) = plt.subplots(1, 2, figsize=(9, 3.6))
+    for label, cells in section['bags'].items():
+        done = [(int(w), c) for w, c in cells.items() if c['windows'] > 0]
+        if not done:
+            continue
+        waves = [w for w, _ in done]
+        line, = skill.plot(waves, [c['auto_nrmse'][-1] for _, c in done], 'o-',
+                           label=f'{label} auto')
+        skill.plot(waves, [c['var_nrmse'][-1] for _, c in done], 's--',
+                   color=line.get_color(), label=f'{label} VAR')
+        cover.plot(waves, [c['coverage'] for _, c in done], 'o-', color=line.get_color(),
+                   label=label)
+    ticks = section['histories_waves']
+    now = max(short_history.NOWS)
+    skill.set(xlabel='history [waves]', ylabel=f'median NRMSE at NOW {now} [-]', xticks=ticks)
+    cover.axhspan(0.87, 0.93, color='0.9', label='target 0.87-0.93')
+    cover.axhline(section['level'], color='0.5', lw=0.8)
+    cover.set(xlabel='history [waves]',
+              ylabel=f'coverage of the {section["level"]:.0%} band [-]', xticks=ticks,
+              ylim=(0.6, 1.0))
+    skill.legend(fontsize=7)
+    cover.legend(fontsize=7)
+    fig.suptitle(f'Short history: auto against the VAR baseline '
+                 f'({section["windows"]} windows per history)', fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
