@@ -571,13 +571,16 @@ class AutoForecaster:
     def _band(self, steps, level):
         """Return the centre and half-width of the band, (steps, n) each."""
         state = self._fitted()
-        half = self._half_width(steps, level)
-        capped = half >= self._climate_band(state['x'], level)[:steps]
+        half, capped = self._half_width(steps, level)
         return climatological_centre(state['forecast'][:steps], state['climate'][:steps],
                                      capped, half), half
 
     def _half_width(self, steps, level):
-        """Return the conformal half-width capped by the climatological one, (steps, n)."""
+        """
+        Return the conformal half-width capped by the climatological one, (steps, n).
+
+        And where the cap binds (the band is the climatological one), (steps, n) of bool.
+        """
         # the new forecast is one effective score: a quarter wave of leads
         # (docs/decisions/auto.md#effective-scores)
         factor = conformal_factor(self._scores, self._cumulative, level,
@@ -585,7 +588,8 @@ class AutoForecaster:
         factor = np.repeat(factor, self.samples_per_wave, axis=0)[:steps]
         with np.errstate(invalid='ignore'):          # inf * 0 (a constant channel): inf
             half = np.where(np.isinf(factor), np.inf, factor * self._scale[:steps])
-        return np.minimum(half, self._climate_band(self._fitted()['x'], level)[:steps])
+        band = self._climate_band(self._fitted()['x'], level)[:steps]
+        return np.minimum(half, band), half >= band
 
     def climatological(self, steps, level=None):
         """
@@ -607,8 +611,7 @@ class AutoForecaster:
         """
         steps = self._check(steps)
         level = self.level if level is None else self._check_level(level)
-        band = self._climate_band(self._fitted()['x'], level)[:steps]
-        return self._half_width(steps, level) >= band
+        return self._half_width(steps, level)[1]
 
     def sample_paths(self, steps, n, seed=None):
         """
