@@ -26,7 +26,6 @@ Decisions (details in docs/control.md):
   no-preview error is climatological.
 """
 import math
-import time
 
 import numpy as np
 import osqp
@@ -438,9 +437,3 @@ class HeaveCompensator:
         else:
             self.actual_position = self.position
         return guarded
-
-    def timed_step(self, *args, **kwargs):
-        """Return :meth:`step`'s command and its wall time [s]."""
-        start = time.perf_counter()
-        command = self.step(*args, **kwargs)
-        return command, time.perf_counter() - start
