@@ -581,6 +581,7 @@ class AutoForecaster:
 
         And where the cap binds (the band is the climatological one), (steps, n) of bool.
         """
+        band = self._climate_band(self._fitted()['x'], level)[:steps]   # first: fitted?
         # the new forecast is one effective score: a quarter wave of leads
         # (docs/decisions/auto.md#effective-scores)
         factor = conformal_factor(self._scores, self._cumulative, level,
@@ -588,7 +589,6 @@ class AutoForecaster:
         factor = np.repeat(factor, self.samples_per_wave, axis=0)[:steps]
         with np.errstate(invalid='ignore'):          # inf * 0 (a constant channel): inf
             half = np.where(np.isinf(factor), np.inf, factor * self._scale[:steps])
-        band = self._climate_band(self._fitted()['x'], level)[:steps]
         return np.minimum(half, band), half >= band
 
     def climatological(self, steps, level=None):
