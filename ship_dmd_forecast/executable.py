@@ -156,6 +156,7 @@ def spin(executor, until=None, on_tick=None, timeout_s=0.1):
 
     """
     import rclpy
+    from rclpy._rclpy_pybind11 import RCLError
     from rclpy.executors import ExternalShutdownException
     try:
         while rclpy.ok():
@@ -166,4 +167,8 @@ def spin(executor, until=None, on_tick=None, timeout_s=0.1):
                 return True
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RCLError:
+        if rclpy.ok():
+            raise
+        # a signal shut the context down while spin_once built its wait set: a stop
     return False

@@ -25,8 +25,6 @@ from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 ParameterType, SetParametersResult)
-import rclpy
-from rclpy._rclpy_pybind11 import RCLError
 from rclpy.exceptions import InvalidParameterValueException
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
@@ -286,14 +284,8 @@ def run_node(name, make_node, args=None, executor=None, prepare=None, timeout_s=
                     prepare(node)
                 spinning = make_executor(executor or node.get_parameter('executor').value)
                 spinning.add_node(node)
-                try:
-                    spin(spinning, until=lambda: getattr(node, 'finalized', False),
-                         timeout_s=timeout_s)
-                except RCLError:
-                    # SIGINT/SIGTERM shut the context down while the single-threaded executor
-                    # built its wait set: a clean stop; anything else is a bug
-                    if rclpy.ok():
-                        raise
+                spin(spinning, until=lambda: getattr(node, 'finalized', False),
+                     timeout_s=timeout_s)
             finally:
                 node.destroy_node()
         return 0
