@@ -57,8 +57,8 @@ from .admd import ModalTable
 from .auto_calibration import (CALIBRATION_FRACTION, calibration_origins,
                                conformal_calibration, conformal_factor,
                                EFFECTIVE_SCORE_LEADS, newey_west_variance, RECENCY_HALF_LIFE)
-from .auto_climatology import (BLEND_LEADS, CLIMATE_WAVES, climatological_centre,
-                               climatological_forecast,
+from .auto_climatology import (BLEND_LEADS, CLIMATE_STARTS_PER_WAVE, CLIMATE_WAVES,
+                               climatological_centre, climatological_forecast,
                                climatological_half_width, largest_step, MAX_STEP_RATIO,
                                MIN_ERROR_PATHS, no_skill_weight, scenario_paths,
                                slew_limited, smooth_lead_weights)
@@ -338,7 +338,8 @@ class AutoForecaster:
         # cached per level; fit and refit empty the cache, as they change the history
         if level not in self._climate_cache:
             self._climate_cache[level] = climatological_half_width(
-                x, self.steps, self.naive_last, level, self._climate_window)
+                x, self.steps, self.naive_last, level, self._climate_window,
+                max(1, self.samples_per_wave // CLIMATE_STARTS_PER_WAVE))
         return self._climate_cache[level]
 
     def _with_naive(self, models, naive):

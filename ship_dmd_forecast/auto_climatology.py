@@ -40,6 +40,9 @@ BLEND_LEADS = 8
 #: Waves of recent history that define the climatology (all of it if shorter): the node's
 #: default history; a shorter window followed the sea faster but covered less.
 CLIMATE_WAVES = 64
+#: Starts per wave of the h-step changes that give a drifting variable's band: changes from
+#: starts an eighth of a wave apart overlap almost wholly, so every start adds cost, not data.
+CLIMATE_STARTS_PER_WAVE = 8
 #: Fewest complete backtest error paths for :func:`scenario_paths` to use them; fewer: the
 #: history's own climatological error paths.
 MIN_ERROR_PATHS = 3
@@ -137,24 +140,25 @@ def climatological_forecast(x, origins, steps, drifting, window):
     return np.where(drifting, walk, means[:, None] + correlation * (last - means)[:, None])
 
 
-def climatological_half_width(x, steps, drifting, level, window):
+def climatological_half_width(x, steps, drifting, level, window, start_stride=1):
     """
     Half-width (H, n) of the climatological band of the last ``window`` samples of ``x``.
 
     Stationary variables: the ``level`` quantile of ``|x - mean|`` (the same at every lead);
     drifting ones: the ``level`` quantile of the ``h``-step changes ``|x[t+h] - x[t]|`` per
-    lead ``h``, from the same starts ``t`` for every lead (all the window allows).
+    lead ``h``, from the same starts ``t`` for every lead: every ``start_stride``-th of all
+    the window allows, counted back from the newest.
     """
     x = x[-window:]
     half = np.broadcast_to(np.quantile(np.abs(x - x.mean(axis=0)), level, axis=0),
                            (steps, x.shape[1])).copy()
     if np.any(drifting):
-        starts = max(1, x.shape[0] - steps)
+        starts = np.arange(max(1, x.shape[0] - steps) - 1, -1, -start_stride)[::-1]
         lead = np.minimum(np.arange(1, steps + 1), x.shape[0] - 1)
         # the drifting columns only, each contiguous over time: the quantile is the cost
         positions = np.ascontiguousarray(x[:, drifting].T)                      # (d, T)
-        moved = positions[:, np.arange(starts)[None, :] + lead[:, None]]        # (d, H, S)
-        changes = np.abs(moved - positions[:, None, :starts])
+        moved = positions[:, starts[None, :] + lead[:, None]]                   # (d, H, S)
+        changes = np.abs(moved - positions[:, None, starts])
         half[:, drifting] = np.quantile(changes, level, axis=2).T
     return half
 

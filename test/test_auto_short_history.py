@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from ship_dmd_forecast.auto import AutoForecaster
+from ship_dmd_forecast.auto_climatology import CLIMATE_STARTS_PER_WAVE
 
 DT = 0.5
 SPW = 16
@@ -101,12 +102,14 @@ def largest_recent_step(history):
 def climatological_band(history, drifting, steps, level=0.9):
     """Return the level quantile of |x - mean| (h-step changes if drifting), 64 waves."""
     recent = history[-64 * SPW:]
+    stride = SPW // CLIMATE_STARTS_PER_WAVE       # starts counted back from the newest
     band = np.empty((steps, history.shape[1]))
     for v in range(history.shape[1]):
         for h in range(1, steps + 1):
             if drifting[v]:
                 starts = len(recent) - steps
-                values = [abs(recent[t + h, v] - recent[t, v]) for t in range(starts)]
+                values = [abs(recent[t + h, v] - recent[t, v])
+                          for t in range(starts - 1, -1, -stride)]
             else:
                 values = np.abs(recent[:, v] - recent[:, v].mean())
             band[h - 1, v] = np.quantile(values, level)
