@@ -8,7 +8,8 @@ pitch at each history length: the fraction of window-variables whose largest for
 (from the last observation on) is at most 3x the largest step of the last 8 waves of
 history, the worst such ratio, the median over windows of the 90 % band at its widest lead
 over the climatological band ``2 x 1.645 x`` the history's standard deviation, the coverage
-of the 90 % band over the 4 waves after the window, and the median NRMSE at NOW 4 of auto and
+of the 90 % band over the 4 waves after the window (also per horizon wave, beside that of the
+plain climatological band of the history), and the median NRMSE at NOW 4 of auto and
 of the VAR baseline (:class:`ship_dmd_forecast.baselines.VAR`, the study's) in the same run.
 A second table gives the median over windows of the NRMSE averaged over all variables at
 NOW 1, 2 and 4 for both. Prints Markdown.
@@ -83,7 +84,8 @@ def run(values, dt, waves, windows, seed):
     rng = np.random.default_rng(seed + 1000 * waves)
     ends = np.sort(rng.choice(np.arange(length, values.shape[0] - steps + 1), windows,
                               replace=False))
-    out = {'step': [], 'band': [], 'inside': [], 'auto': [], 'var': []}
+    out = {'step': [], 'band': [], 'inside': [], 'by_wave': [], 'climate': [], 'auto': [],
+           'var': []}
     for end in ends:
         history, truth = values[end - length:end], values[end:end + steps]
         auto.fit(history, dt)
@@ -92,7 +94,16 @@ def run(values, dt, waves, windows, seed):
         out['step'].append(step_ratio(history, forecast))
         with np.errstate(invalid='ignore'):
             out['band'].append(np.max(hi - lo, axis=0) / (2 * 1.645 * history.std(axis=0)))
-        out['inside'].append(np.mean((truth >= lo) & (truth <= hi), axis=0))
+        inside = (truth >= lo) & (truth <= hi)
+        out['inside'].append(np.mean(inside, axis=0))
+        out['by_wave'].append(inside.reshape(NOW, SAMPLES_PER_WAVE, -1).mean(axis=1))
+        # the plain climatological band of the last 64 waves, for reference: mean +- the
+        # 90 % quantile of |x - mean| (what no forecast at all would cover)
+        recent = history[-64 * SAMPLES_PER_WAVE:]
+        mean = recent.mean(axis=0)
+        reach = np.quantile(np.abs(recent - mean), LEVEL, axis=0)
+        out['climate'].append((np.abs(truth - mean) <= reach).reshape(
+            NOW, SAMPLES_PER_WAVE, -1).mean(axis=1))
         var = VAR(nts=16, lag_stride=2, ridge=1e-6).fit(history, dt).forecast(steps)
         out['auto'].append([nrmse(forecast[:now * SAMPLES_PER_WAVE],
                                   truth[:now * SAMPLES_PER_WAVE]) for now in NOWS])
@@ -106,7 +117,7 @@ def main():
     args = arguments()
     print(f'{args.windows} windows per bag and history, seed {args.seed}, bags '
           f'{", ".join(args.bags)} from {args.bag_root}; code from {args.tree or ROOT}\n')
-    rows, totals, summary = [], [], []
+    rows, totals, summary, waves_rows = [], [], [], []
     bags = [load(bag, args.bag_root) for bag in args.bags]
     names = bags[0][2]
     for waves in args.histories:
@@ -129,6 +140,11 @@ def main():
                     f'{triple(np.median(var4, axis=0), ".3f")} |')
         summary.append((np.median(auto4, axis=0), np.median(var4, axis=0),
                         scores['inside'][:, pick].mean(axis=0)))
+        for wave in range(NOW):
+            waves_rows.append(
+                f'| {waves} waves | {wave + 1} | '
+                f'{triple(scores["by_wave"][:, wave][:, pick].mean(axis=0), ".3f")} | '
+                f'{triple(scores["climate"][:, wave][:, pick].mean(axis=0), ".3f")} |')
         mean_auto = np.median(scores['auto'].mean(axis=-1), axis=0)
         mean_var = np.median(scores['var'].mean(axis=-1), axis=0)
         totals.append(f'| {waves} waves | {triple(mean_auto, ".3f")} | '
@@ -143,6 +159,11 @@ def main():
     print('| history | auto NOW 1 / 2 / 4 | VAR NOW 1 / 2 / 4 | coverage (all) |')
     print('|---|---|---|---|')
     print('\n'.join(totals))
+    print('\nCoverage per horizon wave, heave / roll / pitch: auto\'s 90 % band, and the plain '
+          'climatological band of the last 64 waves (mean +- 90 % quantile of |x - mean|):\n')
+    print('| history | wave | auto | climatology |')
+    print('|---|---|---|---|')
+    print('\n'.join(waves_rows))
     if args.figure:
         figure(args.figure, args.histories, summary, args.bags)
 
