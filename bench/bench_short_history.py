@@ -159,8 +159,8 @@ def main():
     print('| history | auto NOW 1 / 2 / 4 | VAR NOW 1 / 2 / 4 | coverage (all) |')
     print('|---|---|---|---|')
     print('\n'.join(totals))
-    print('\nCoverage per horizon wave, heave / roll / pitch: auto\'s 90 % band, and the plain '
-          'climatological band of the last 64 waves (mean +- 90 % quantile of |x - mean|):\n')
+    print('\nCoverage per horizon wave, heave / roll / pitch: the 90 % band of auto, and the '
+          'plain climatological band of the last 64 waves (mean +- 90 % quantile of |x - mean|):\n')
     print('| history | wave | auto | climatology |')
     print('|---|---|---|---|')
     print('\n'.join(waves_rows))
