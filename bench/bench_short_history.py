@@ -160,7 +160,8 @@ def main():
     print('|---|---|---|---|')
     print('\n'.join(totals))
     print('\nCoverage per horizon wave, heave / roll / pitch: the 90 % band of auto, and the '
-          'plain climatological band of the last 64 waves (mean +- 90 % quantile of |x - mean|):\n')
+          'plain climatological band of the last 64 waves (mean +- 90 % quantile of '
+          '|x - mean|):\n')
     print('| history | wave | auto | climatology |')
     print('|---|---|---|---|')
     print('\n'.join(waves_rows))
