@@ -25,11 +25,19 @@ probability 0.5; operable time: an operation of T_op started when P >= 0.5, 0.7,
 wait-and-see (start when the last T_op were calm), as the percentages of decision instants
 with a successful start and with a failed one.
 
+Recalibrated: each probability is also mapped by an
+:class:`ship_dmd_forecast.quiescence.OnlineRecalibration` (isotonic) fitted on the outcomes of the
+record's earlier origins that were observed by then (an outcome is known ``T_op`` after its
+origin, or ``X + T_op`` for "a window within X"), as the node does; the skill is printed for
+the raw and the recalibrated probabilities.
+
 Held out: every bag except the development windows (5415m_course_keeping origins before
-wave 160, looked at while writing this), and fresh records simulated with another seed
+wave 160, looked at while writing this), and fresh records simulated with other seeds
 (``--fresh BAG:SEED:SECONDS``, default a 3600 s 5415M course keeping and a 600 s KCS irregular
-sea, seed 7). Usage: ``python bench/bench_quiescence.py [--bags NAME ...] [--paths 200]
-[--spacing 0.5] [--fresh BAG:SEED:SECONDS ...] [--figure docs/quiescence/x.png]``.
+sea, seeds 7 and 11). ``--raw DIR`` keeps the per-origin probabilities and outcomes,
+``--from-raw DIR`` summarises them again without the forecasts. Usage:
+``python bench/bench_quiescence.py [--bags NAME ...] [--paths 200] [--spacing 0.5]
+[--fresh BAG:SEED:SECONDS ...] [--raw DIR] [--from-raw DIR] [--figure docs/quiescence/x.png]``.
 """
 import argparse
 import math
@@ -47,7 +55,8 @@ import numpy as np  # noqa: E402  (after the thread setting)
 from ship_dmd_forecast.auto import AutoForecaster  # noqa: E402, I100
 from ship_dmd_forecast.evaluation.cli import load_bag, read_config  # noqa: E402
 from ship_dmd_forecast.quiescence import (assess, climatology, observed,  # noqa: E402
-                                          parse_limits, window_length)
+                                          OnlineRecalibration, parse_limits,
+                                          RECALIBRATION_HALF_LIFE_WAVES, window_length)
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 BAGS = ('5415m_course_keeping', '5415m_course_keeping_noisy', '5415m_short_crested',
@@ -63,7 +72,8 @@ RESELECT_EVERY = 8
 DEVELOPMENT_WAVES = 160
 CONFIDENCE = 0.9
 #: Fresh records: bag of make_bags, simulator seed, duration [s].
-FRESH = ('5415m_course_keeping:7:3600', 'kcs_irregular:7:600')
+FRESH = ('5415m_course_keeping:7:3600', 'kcs_irregular:7:600', '5415m_course_keeping:11:3600',
+         'kcs_irregular:11:600')
 #: Confidences of the go policy in the operable-time comparison.
 CONFIDENCES = (0.5, 0.7, 0.9)
 PROBABILITY_YES = 0.5
@@ -119,7 +129,8 @@ def run_record(label, values, dt, names, args, first_origin_wave=0, last_origin_
     if last_origin_wave is not None:
         stop = min(stop, last_origin_wave * wave)
     origins = range(start, stop + 1, spacing)
-    out = {event[0]: {k: [] for k in ('p', 'p_indep', 'clim', 'seen', 'persist')}
+    out = {event[0]: {k: [] for k in ('p', 'p_indep', 'clim', 'seen', 'persist', 'origin',
+                                      'known')}
            for event in table}
     rng = np.random.default_rng(args.seed)
     began = time.perf_counter()
@@ -149,13 +160,17 @@ def run_record(label, values, dt, names, args, first_origin_wave=0, last_origin_
             b = assess(baseline, t_op_s=t_op, confidence=CONFIDENCE, **common)
             first = observed(future, t_op_s=t_op, **common)
             row = out[name]
+            row['origin'].append(origin)
+            # the sample count at which the outcome is observed: the last lead it needs + 1
+            n_op = window_length(t_op, dt)
+            row['known'].append(origin + n_op + (0 if within_waves is None
+                                                 else within_waves * wave - 1))
             if within_waves is None:
                 row['p'].append(q.p_complete[0])
                 row['p_indep'].append(b.p_complete[0])
                 row['seen'].append(first == 0)
                 row['clim'].append(climatology(start_within_s=dt, t_op_s=t_op, **common))
                 # wait-and-see: the last T_op observed were within the limits
-                n_op = window_length(t_op, dt)
                 recent = observed(history[-n_op:], t_op_s=t_op,
                                   **{**common, 'history': history[:-n_op]})
                 row['persist'].append(recent == 0)
@@ -237,38 +252,67 @@ def operable(p, seen, wait):
             f'operable {100 * np.mean(seen):.1f} %')
 
 
+def online(row, half_life=RECALIBRATION_HALF_LIFE_WAVES * SAMPLES_PER_WAVE):
+    """
+    Return the probabilities recalibrated online, origin by origin, in time order.
+
+    At each origin the map is fitted on the outcomes observed by then (an outcome is known at
+    ``row['known']``, the sample after the last lead it needs): what the node can do.
+    """
+    recalibration = OnlineRecalibration(half_life)
+    order = np.argsort(row['known'], kind='stable')
+    added, out = 0, np.empty_like(row['p'])
+    for i in np.argsort(row['origin'], kind='stable'):
+        origin = row['origin'][i]
+        while added < order.size and row['known'][order[added]] <= origin:
+            j = order[added]
+            recalibration.add(row['p'][j], row['seen'][j], row['known'][j])
+            added += 1
+        out[i] = recalibration(row['p'][i], origin)
+    return out
+
+
+def skill(label, name, p, p_indep, clim, s, persist):
+    """Print one line of the skill of probabilities ``p``; return the reliability bins."""
+    bs, bs_clim, bs_indep = brier(p, s), brier(clim, s), brier(p_indep, s)
+    bss = 1 - bs / bs_clim if bs_clim > 0 else float('nan')
+    bss_indep = 1 - bs_indep / bs_clim if bs_clim > 0 else float('nan')
+    bins = reliability(p, s)
+    gaps = [abs(m - f) for m, f, c in bins if c >= MIN_BIN]
+    worst = (f'{max(gaps):.3f} ({len(gaps)} bins >= {MIN_BIN}, '
+             f'{sum(g > 0.1 for g in gaps)} beyond 0.1, {len(beyond_noise(bins))} beyond '
+             f'the 95 % binomial interval)' if gaps else 'no bin >= 20')
+    pod, far, csi = categorical(p, s)
+    line = (f'  {label} | {name} | n {s.size} | base {s.mean():.3f} | BS {bs:.4f} | '
+            f'clim {bs_clim:.4f} | BSS {bss:+.3f} | indep-lead BSS {bss_indep:+.3f} | '
+            f'reliability max gap {worst}')
+    if 'window' in name:
+        fmt = (lambda v: 'n/a' if v is None else f'{v:.3f}')  # noqa: E731
+        line += f' | POD {fmt(pod)} FAR {fmt(far)} CSI {fmt(csi)}'
+    else:
+        line += ' | ' + operable(p, s, persist)
+    print(line, flush=True)
+    print('      bins (p -> observed, n): ' + ', '.join(
+        f'{m:.2f}->{f:.2f} ({c})' for m, f, c in bins), flush=True)
+    return bins
+
+
 def summarise(label, results, figure_rows, pooled):
-    """Print the skill of one record and keep its reliability rows for the figure."""
+    """Print the skill of one record, raw and recalibrated; keep the figure's rows."""
     for name, row in results.items():
-        seen = row['seen'].astype(bool)
-        usable = np.array([c is not None and np.isfinite(c) for c in row['clim']])
-        p, p_indep, clim = row['p'][usable], row['p_indep'][usable], row['clim'][usable]
-        s = seen[usable]
+        usable = np.isfinite(row['clim'])
         if not usable.any():
             print(f'  {label} {name}: no usable windows')
             continue
-        bs, bs_clim, bs_indep = brier(p, s), brier(clim, s), brier(p_indep, s)
-        bss = 1 - bs / bs_clim if bs_clim > 0 else float('nan')
-        bss_indep = 1 - bs_indep / bs_clim if bs_clim > 0 else float('nan')
-        bins = reliability(p, s)
-        gaps = [abs(m - f) for m, f, c in bins if c >= MIN_BIN]
-        worst = (f'{max(gaps):.3f} ({len(gaps)} bins >= {MIN_BIN}, '
-                 f'{sum(g > 0.1 for g in gaps)} beyond 0.1, {len(beyond_noise(bins))} beyond '
-                 f'the 95 % binomial interval)' if gaps else 'no bin >= 20')
-        pod, far, csi = categorical(p, s)
-        line = (f'  {label} | {name} | n {s.size} | base {s.mean():.3f} | BS {bs:.4f} | '
-                f'clim {bs_clim:.4f} | BSS {bss:+.3f} | indep-lead BSS {bss_indep:+.3f} | '
-                f'reliability max gap {worst}')
-        if 'window' in name:
-            fmt = (lambda v: 'n/a' if v is None else f'{v:.3f}')  # noqa: E731
-            line += f' | POD {fmt(pod)} FAR {fmt(far)} CSI {fmt(csi)}'
-        else:
-            line += ' | ' + operable(p, s, row['persist'][usable].astype(bool))
-        print(line, flush=True)
-        print('      bins (p -> observed, n): ' + ', '.join(
-            f'{m:.2f}->{f:.2f} ({c})' for m, f, c in bins), flush=True)
-        figure_rows.setdefault(name, []).append((label, bins))
-        pooled.setdefault(name, []).append((p, s))
+        s = row['seen'][usable].astype(bool)
+        persist = (row['persist'][usable].astype(bool) if row['persist'].size
+                   else np.zeros_like(s))
+        for kind, p in (('raw', row['p']), ('recalibrated', online(row))):
+            bins = skill(f'{label} [{kind}]', name, p[usable], row['p_indep'][usable],
+                         row['clim'][usable], s, persist)
+            if kind == 'recalibrated':
+                figure_rows.setdefault(name, []).append((label, bins))
+            pooled.setdefault((name, kind), []).append((p[usable], s))
 
 
 def figure(figure_rows, path):
@@ -281,6 +325,7 @@ def figure(figure_rows, path):
     labels = list(dict.fromkeys(label for rows in figure_rows.values() for label, _ in rows))
     colours = dict(zip(labels, plt.get_cmap('tab20').colors))
     colours['all records'] = 'black'
+    colours['all records, raw'] = '0.45'
     for ax, (name, records) in zip(np.atleast_1d(axes), figure_rows.items()):
         ax.plot([0, 1], [0, 1], color='0.6', lw=1)
         ax.fill_between([0, 1], [-0.1, 0.9], [0.1, 1.1], color='0.9')
@@ -288,11 +333,13 @@ def figure(figure_rows, path):
             kept = [(m, f) for m, f, c in bins if c >= MIN_BIN]
             if kept:
                 m, f = zip(*kept)
-                ax.plot(m, f, marker='o', ms=3, lw=2 if label == 'all records' else 1,
-                        color=colours[label], label=label)
+                ax.plot(m, f, marker='o', ms=3, lw=2 if label.startswith('all') else 1,
+                        ls='--' if label.endswith('raw') else '-', color=colours[label],
+                        label=label)
         ax.set(title=name, xlabel='forecast probability', xlim=(0, 1), ylim=(0, 1))
     np.atleast_1d(axes)[0].set_ylabel(f'observed frequency (bins >= {MIN_BIN} windows)')
-    handles = [plt.Line2D([], [], color=colours[label], marker='o', ms=3) for label in labels]
+    handles = [plt.Line2D([], [], color=colours[label], marker='o', ms=3,
+                          ls='--' if label.endswith('raw') else '-') for label in labels]
     fig.legend(handles, labels, fontsize=7, loc='lower center', ncol=6)
     fig.tight_layout(rect=(0, 0.1, 1, 1))
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -316,6 +363,49 @@ def load(path, case):
     return np.asarray(series.values, dtype=float), float(series.dt), list(config['variables'])
 
 
+def save(raw, label, results):
+    """Write one record's per-origin arrays to ``raw/<label>.npz``."""
+    raw.mkdir(parents=True, exist_ok=True)
+    np.savez(raw / f"{label.replace(' ', '_')}.npz", label=label, **{
+        f'{name}|{key}': value for name, row in results.items() for key, value in row.items()})
+
+
+def restore(path):
+    """Return ``(label, results)`` of a file written by :func:`save`."""
+    with np.load(path) as data:
+        results = {}
+        for key in data.files:
+            if key != 'label':
+                name, field = key.split('|')
+                results.setdefault(name, {})[field] = data[key]
+        return str(data['label']), results
+
+
+def records(args):
+    """Yield ``(label, results)`` per record: run, or read from ``--from-raw``."""
+    if args.from_raw:
+        for path in sorted(args.from_raw.glob('*.npz')):
+            yield restore(path)
+        return
+    specs = [(name, ROOT / 'bags' / name, name.split('_')[0]) for name in args.bags]
+    if args.development:
+        specs = [('5415m_course_keeping', ROOT / 'bags' / '5415m_course_keeping', '5415m')]
+    for spec in [] if args.development else args.fresh:
+        name, seed, seconds = spec.split(':')
+        specs.append((f'{name} fresh seed {seed}', (name, int(seed), float(seconds)),
+                      name.split('_')[0]))
+    for label, path, case in specs:
+        if isinstance(path, tuple):
+            path = fresh_record(*path)
+        values, dt, names = load(path, case)
+        window = ((0, DEVELOPMENT_WAVES) if args.development else
+                  (DEVELOPMENT_WAVES, None) if label == '5415m_course_keeping' else (0, None))
+        results = run_record(label, values, dt, names, args, *window)
+        if args.raw:
+            save(args.raw, label, results)
+        yield label, results
+
+
 def main(argv=None):
     """Run the bench and print one line per record and event."""
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[1])
@@ -326,37 +416,31 @@ def main(argv=None):
     parser.add_argument('--fresh', nargs='*', default=FRESH, help='BAG:SEED:SECONDS')
     parser.add_argument('--development', action='store_true',
                         help='only the development windows of 5415m_course_keeping')
+    parser.add_argument('--raw', type=pathlib.Path,
+                        help='write the per-origin probabilities and outcomes here (.npz)')
+    parser.add_argument('--from-raw', type=pathlib.Path,
+                        help='summarise the .npz files of an earlier --raw run instead')
     parser.add_argument('--figure', type=pathlib.Path,
                         default=ROOT / 'docs' / 'quiescence' / 'reliability.png')
     args = parser.parse_args(argv)
     print(f'{time.strftime("%Y-%m-%d %H:%M")} load {os.getloadavg()[0]:.1f} '
           f'paths {args.paths} spacing {args.spacing} waves', flush=True)
     figure_rows, pooled = {}, {}
-    records = [(name, ROOT / 'bags' / name, name.split('_')[0]) for name in args.bags]
-    if args.development:
-        records = [('5415m_course_keeping', ROOT / 'bags' / '5415m_course_keeping', '5415m')]
-    for label, path, case in records:
-        values, dt, names = load(path, case)
-        window = ((0, DEVELOPMENT_WAVES) if args.development else
-                  (DEVELOPMENT_WAVES, None) if label == '5415m_course_keeping' else (0, None))
-        summarise(label, run_record(label, values, dt, names, args, *window), figure_rows,
-                  pooled)
-    for spec in [] if args.development else args.fresh:
-        name, seed, seconds = spec.split(':')
-        values, dt, names = load(fresh_record(name, int(seed), float(seconds)),
-                                 name.split('_')[0])
-        label = f'{name} fresh seed {seed}'
-        summarise(label, run_record(label, values, dt, names, args), figure_rows, pooled)
-    for name, parts in pooled.items():
+    for label, results in records(args):
+        summarise(label, results, figure_rows, pooled)
+    for (name, kind), parts in pooled.items():
         p, seen = (np.concatenate(a) for a in zip(*parts))
         bins = reliability(p, seen)
         gaps = [abs(m - f) for m, f, c in bins if c >= MIN_BIN]
-        print(f'  all records | {name} | n {p.size} | reliability max gap '
+        print(f'  all records [{kind}] | {name} | n {p.size} | reliability max gap '
               f'{max(gaps) if gaps else float("nan"):.3f}, {sum(g > 0.1 for g in gaps)} of '
               f'{len(gaps)} bins beyond 0.1, {len(beyond_noise(bins))} beyond the 95 % '
               f'binomial interval | bins: ' + ', '.join(
                   f'{m:.2f}->{f:.2f} ({c})' for m, f, c in bins))
-        figure_rows[name].append(('all records', bins))
+        if kind == 'recalibrated':
+            figure_rows[name].append(('all records', bins))
+        elif kind == 'raw':
+            figure_rows.setdefault(name, []).append(('all records, raw', bins))
     print(f'{time.strftime("%Y-%m-%d %H:%M")} load {os.getloadavg()[0]:.1f}')
     if figure_rows:
         figure(figure_rows, args.figure)

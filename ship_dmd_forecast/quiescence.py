@@ -32,7 +32,11 @@ Decisions (definitions and the measured skill in docs/quiescence.md):
   confidence; amber when only a later start in the horizon does; no-go otherwise.
 - The climatological reference (:func:`climatology`) is the event's frequency over the
   history's own record, with the same limits and the same recent mean.
+- The issued start-now probabilities are recalibrated online against their own outcomes
+  once ``T_op`` has been observed (:class:`IssuedRecord`, :class:`OnlineRecalibration`): an
+  isotonic map shrunk to the identity, causal by construction.
 """
+import dataclasses
 from dataclasses import dataclass
 import math
 
@@ -353,18 +357,37 @@ def assess(paths, names, dt, history, limits, t_op_s, confidence, deck_point=(0.
     complete, first = first_window(within, n_op)
     p_complete = complete.mean(axis=0)
     found = first >= 0
-    confident = np.flatnonzero(p_complete >= confidence)
-    if confident.size:
-        state = 'go' if confident[0] == 0 else 'amber'
-        seconds, p_next = (confident[0] + 1) * dt, float(p_complete[confident[0]])
-    else:
-        state, seconds, p_next = 'no-go', None, None
     return Quiescence(
         dt=dt, n_op=n_op, p_within=within.mean(axis=0), p_complete=p_complete,
         p_window=float(found.mean()),
         expected_start_s=float((first[found] + 1).mean() * dt) if found.any() else None,
-        seconds_to_window=seconds, p_next_window=p_next, state=state,
+        **_light(p_complete, dt, confidence),
         binding_limit=limits[int(np.argmin(flags.sum(axis=(1, 2))))].text, first_start=first)
+
+
+def _light(p_complete, dt, confidence):
+    """Return the state, ``seconds_to_window`` and ``p_next_window`` of ``p_complete``."""
+    confident = np.flatnonzero(p_complete >= confidence)
+    if not confident.size:
+        return {'state': 'no-go', 'seconds_to_window': None, 'p_next_window': None}
+    return {'state': 'go' if confident[0] == 0 else 'amber',
+            'seconds_to_window': (confident[0] + 1) * dt,
+            'p_next_window': float(p_complete[confident[0]])}
+
+
+def recalibrate(result, transform, confidence):
+    """
+    Return ``result`` with ``p_complete`` mapped by ``transform``, the light derived again.
+
+    ``transform`` is monotone (e.g. an :class:`OnlineRecalibration` at a time), so the
+    order of the starts is kept; ``p_within`` and ``p_window`` are not
+    changed (the map is fitted on the start-now event).
+    """
+    p_complete = np.asarray(transform(result.p_complete), dtype=float)
+    if p_complete.shape != result.p_complete.shape:
+        raise ValueError('transform must keep the shape of p_complete')
+    return dataclasses.replace(result, p_complete=p_complete,
+                               **_light(p_complete, result.dt, confidence))
 
 
 def observed(future, names, dt, history, limits, t_op_s, deck_point=(0.0, 0.0),
@@ -413,6 +436,168 @@ def climatology(history, names, dt, limits, t_op_s, start_within_s, deck_point=(
     # a window starts within `starts` leads of origin o if any start in o .. o + starts - 1
     counts = np.concatenate([[0], np.cumsum(complete[0])])
     return float(np.mean(counts[starts:] - counts[:-starts] > 0))
+
+
+#: Weight, in outcomes, of the identity in the recalibration map: one pseudo-outcome
+#: ``y = p`` at each of 21 probabilities 0, 0.05 .. 1 (a bin of 0.1 holds two of them
+#: against the 20 real outcomes of a reliability bin).
+RECALIBRATION_PRIOR = 21.0
+#: Recency half-life of the outcomes [encounter waves]: the forecaster's 64-wave history.
+RECALIBRATION_HALF_LIFE_WAVES = 64
+
+
+def fit_isotonic(p, seen, weights=None, prior=RECALIBRATION_PRIOR):
+    """
+    Fit a monotone map ``p -> P(seen)`` (weighted isotonic regression), shrunk to the identity.
+
+    Isotonic regression of the outcomes and of ``prior`` pseudo-outcomes ``y = p`` spread
+    evenly over a grid of 21 probabilities: with no outcomes the map is the identity, with
+    many the isotonic regression of the outcomes.
+
+    Parameters
+    ----------
+    p : array_like, shape (N,)
+        Issued probabilities.
+    seen : array_like of bool, shape (N,)
+        Outcomes.
+    weights : array_like, shape (N,), optional
+        Non-negative weights of the outcomes (default 1).
+    prior : float
+        Total weight of the pseudo-outcomes (> 0).
+
+    Returns
+    -------
+    knots : ndarray, shape (2, K)
+        The centre (weighted mean probability) of each block of the isotonic regression
+        and its value; between centres the map is linear, beyond them constant
+        (``numpy.interp``).
+
+    """
+    p = np.clip(np.asarray(p, dtype=float).reshape(-1), 0.0, 1.0)
+    y = np.asarray(seen, dtype=float).reshape(-1)
+    w = np.ones_like(y) if weights is None else np.asarray(weights, dtype=float).reshape(-1)
+    if y.shape != p.shape or w.shape != p.shape:
+        raise ValueError(f'p, seen and weights need one value each, got {p.size}, {y.size}, '
+                         f'{w.size}')
+    grid = np.linspace(0.0, 1.0, 21)
+    x = np.concatenate([p, grid])
+    w = np.concatenate([w, np.full(grid.size, _positive(prior, 'prior') / grid.size)])
+    unique, index = np.unique(x, return_inverse=True)      # equal p: one value
+    weight = np.bincount(index, w)
+    level = np.bincount(index, w * np.concatenate([y, grid])) / weight
+    return _pool_adjacent_violators(unique, level, weight)
+
+
+def _pool_adjacent_violators(x, level, weight):
+    """
+    Return the blocks of the weighted isotonic regression of ``level`` on increasing ``x``.
+
+    As knots ``(2, K)``: each block's weighted mean ``x`` and its value, so that the map
+    interpolates between block centres instead of stepping at block edges.
+    """
+    blocks = []                                            # [value, weight, weight * x]
+    for where, value, mass in zip(x, level, weight):
+        blocks.append([value, mass, mass * where])
+        while len(blocks) > 1 and blocks[-2][0] >= blocks[-1][0]:
+            top = blocks.pop()
+            low = blocks[-1]
+            low[0] = (low[0] * low[1] + top[0] * top[1]) / (low[1] + top[1])
+            low[1] += top[1]
+            low[2] += top[2]
+    return np.array([[b[2] / b[1] for b in blocks], [b[0] for b in blocks]])
+
+
+class OnlineRecalibration:
+    """
+    The outcomes of one event's issued probabilities, and the map they give so far.
+
+    Causal by construction: the map at time ``now`` (:func:`fit_isotonic`) uses only the
+    outcomes known by then (``known_at <= now``), each weighted by
+    ``0.5 ** (age / half_life)`` so that a change of sea state is followed. Times are in
+    any one unit (the bench: samples; the node: seconds).
+
+    Parameters
+    ----------
+    half_life : float
+        Recency half-life of an outcome, in the unit of the times (> 0).
+    prior : float
+        Weight of the identity map (:data:`RECALIBRATION_PRIOR`).
+
+    """
+
+    def __init__(self, half_life, prior=RECALIBRATION_PRIOR):
+        self.half_life = _positive(half_life, 'half_life')
+        self.prior = _positive(prior, 'prior')
+        self._rows = []
+        self._cache = (None, None)
+
+    def __len__(self):
+        """Return the number of outcomes added."""
+        return len(self._rows)
+
+    def add(self, p, seen, known_at):
+        """Record an issued probability and its outcome, known at time ``known_at``."""
+        self._rows.append((float(p), bool(seen), float(known_at)))
+        self._cache = (None, None)
+
+    def knots(self, now):
+        """Return the map at ``now`` (:func:`fit_isotonic`'s knots)."""
+        if self._cache[0] != now:
+            rows = np.array([row for row in self._rows if row[2] <= now]).reshape(-1, 3)
+            weights = 0.5 ** ((now - rows[:, 2]) / self.half_life)
+            self._cache = (now, fit_isotonic(rows[:, 0], rows[:, 1], weights, self.prior))
+        return self._cache[1]
+
+    def __call__(self, p, now):
+        """Return the recalibrated probabilities ``p`` at time ``now``."""
+        return np.interp(p, *self.knots(now))
+
+
+class IssuedRecord:
+    """
+    The start-now probabilities a node issued, judged as the record arrives.
+
+    :meth:`issue` after each assessment, :meth:`resolve` with each new history (an issue is
+    judged once ``T_op`` after its origin is observed, by :func:`observed`), and
+    :attr:`recalibration` (:class:`OnlineRecalibration`) maps the next probabilities. One
+    record per set of limits, ``T_op`` and deck point: a new event starts from the identity.
+
+    Parameters
+    ----------
+    names, dt, limits, t_op_s, deck_point, mean_samples
+        As :func:`assess`.
+    half_life_s : float
+        Recency half-life of the outcomes [s].
+
+    """
+
+    def __init__(self, names, dt, limits, t_op_s, deck_point, mean_samples, half_life_s):
+        self.names, self.dt, self.limits = list(names), _positive(dt, 'dt'), tuple(limits)
+        self.t_op_s, self.deck_point = _positive(t_op_s, 't_op_s'), tuple(deck_point)
+        self.mean_samples = mean_samples
+        self.n_op = window_length(self.t_op_s, self.dt)
+        self.recalibration = OnlineRecalibration(half_life_s)
+        self._pending = []
+
+    def issue(self, stamp, p, history):
+        """Keep ``p`` issued at ``stamp`` [s] (the last row of ``history``) until judged."""
+        tail = np.array(history[-(self.mean_samples + 1):], dtype=float)
+        self._pending.append((float(stamp), float(p), tail))
+
+    def resolve(self, history, stamp):
+        """Judge the issues whose ``T_op`` is in ``history`` (rows ``dt`` apart, to ``stamp``)."""
+        history = np.asarray(history, dtype=float)
+        waiting = []
+        for origin, p, tail in self._pending:
+            after = int(round((stamp - origin) / self.dt))        # rows since the origin
+            if after < self.n_op:
+                waiting.append((origin, p, tail))
+            elif after <= len(history):                           # else: out of the window
+                future = history[len(history) - after:][:self.n_op]
+                first = observed(future, self.names, self.dt, tail, self.limits, self.t_op_s,
+                                 self.deck_point, min(self.mean_samples, len(tail)))
+                self.recalibration.add(p, first == 0, known_at=origin + self.n_op * self.dt)
+        self._pending = waiting
 
 
 def key_values(result, t_op_s, confidence, limits, paths):
@@ -464,7 +649,8 @@ def unavailable(reason, t_op_s, confidence, limits):
 LEVELS = {'go': 0, 'amber': 1, 'no-go': 2, 'unavailable': 3}
 
 
-def report(forecaster, history, names, dt, steps, config, encounter_period_s, seed=None):
+def report(forecaster, history, names, dt, steps, config, encounter_period_s, seed=None,
+           records=None, stamp=None):
     """
     Return the ``~/quiescence`` status of one refit: ``(level, message, key_values)``.
 
@@ -490,6 +676,12 @@ def report(forecaster, history, names, dt, steps, config, encounter_period_s, se
         T_e [s] (``quiescence_t_op_s`` 0 means one encounter period).
     seed : int, optional
         Seed of the scenario paths.
+    records : dict, optional
+        The caller's (initially empty) store of :class:`IssuedRecord`: with it and ``stamp``,
+        the issued ``p_complete`` is recalibrated online against the outcomes of the earlier
+        issues of the same event (docs/quiescence.md#recalibration); without, it is raw.
+    stamp : float, optional
+        Time [s] of the last row of ``history``.
 
     Returns
     -------
@@ -513,12 +705,26 @@ def report(forecaster, history, names, dt, steps, config, encounter_period_s, se
         if missing:
             raise ValueError(f'the limits need variables {missing}, not in the state')
         paths = forecaster.sample_paths(steps, config['quiescence_paths'], seed=seed)
+        deck = (config['quiescence_deck_x'], config['quiescence_deck_y'])
+        mean_samples = min(len(history), config['quiescence_mean_waves']
+                           * config['samples_per_wave'])
         result = assess(paths, names, dt, history, limits, t_op_s, confidence,
-                        deck_point=(config['quiescence_deck_x'], config['quiescence_deck_y']),
-                        mean_samples=min(len(history), config['quiescence_mean_waves']
-                                         * config['samples_per_wave']))
+                        deck_point=deck, mean_samples=mean_samples)
+        raw, extra = float(result.p_complete[0]), []
+        if records is not None and stamp is not None:
+            key = (tuple(texts), t_op_s, deck, mean_samples, tuple(names), dt)
+            if key not in records:
+                records.clear()
+                records[key] = IssuedRecord(names, dt, limits, t_op_s, deck, mean_samples,
+                                            RECALIBRATION_HALF_LIFE_WAVES * encounter_period_s)
+            record = records[key]
+            record.resolve(history, stamp)
+            record.issue(stamp, raw, history)
+            result = recalibrate(result, lambda p: record.recalibration(p, stamp), confidence)
+            extra = [('p_go_now_raw', f'{raw:.3f}'),
+                     ('recalibration_outcomes', str(len(record.recalibration)))]
     except (ValueError, np.linalg.LinAlgError) as error:
         return (LEVELS['unavailable'], f'unavailable: {error}',
                 unavailable(str(error), t_op_s, confidence, texts))
     return (LEVELS[result.state], result.state,
-            key_values(result, t_op_s, confidence, texts, config['quiescence_paths']))
+            key_values(result, t_op_s, confidence, texts, config['quiescence_paths']) + extra)

@@ -241,3 +241,177 @@ def test_report_is_the_assessment_of_the_forecasters_paths():
     level, message, _ = report(forecaster, history, names, 0.25, 16,
                                {**config, 'quiescence_t_op_s': 0.0}, 8.0)   # T_op = T_e
     assert level == 3 and 'horizon' in message
+
+
+def _expit(z):
+    return 1.0 / (1.0 + np.exp(-z))
+
+
+def _logit(p):
+    return np.log(p / (1.0 - p))
+
+
+def _source(n, seed, slope):
+    """Return true probabilities q, issued p = expit(slope logit q), outcomes ~ Bernoulli(q)."""
+    rng = np.random.default_rng(seed)
+    q = rng.uniform(0.1, 0.9, n)
+    return q, _expit(slope * _logit(q)), rng.uniform(size=n) < q
+
+
+def test_recalibration_without_outcomes_is_the_identity():
+    from ship_dmd_forecast.quiescence import fit_isotonic, OnlineRecalibration
+    p = np.array([0.0, 0.2, 0.5, 0.93, 1.0])
+    np.testing.assert_allclose(OnlineRecalibration(half_life=10.0)(p, now=0.0), p, atol=1e-12)
+    np.testing.assert_allclose(np.interp(p, *fit_isotonic([], [])), p, atol=1e-12)
+
+
+def test_isotonic_fit_is_the_weighted_isotonic_regression():
+    from ship_dmd_forecast.quiescence import _pool_adjacent_violators, fit_isotonic
+    optimize = pytest.importorskip('scipy.optimize')
+    if not hasattr(optimize, 'isotonic_regression'):
+        pytest.skip('scipy < 1.12')
+    rng = np.random.default_rng(10)
+    x, level, weight = np.arange(300.0), rng.uniform(size=300), rng.uniform(0.1, 2.0, 300)
+    centres, values = _pool_adjacent_violators(x, level, weight)
+    fitted = optimize.isotonic_regression(level, weights=weight).x
+    blocks = np.split(np.arange(300), np.flatnonzero(np.diff(fitted) > 1e-12) + 1)
+    np.testing.assert_allclose(values, [fitted[b[0]] for b in blocks], atol=1e-12)
+    np.testing.assert_allclose(centres, [np.average(x[b], weights=weight[b]) for b in blocks])
+    # one outcome at 0.3 (seen) and two at 0.7 (not): pooled with the identity's points
+    knots = fit_isotonic([0.3, 0.7, 0.7], [True, False, False], prior=21.0)
+    assert np.all(np.diff(knots[0]) > 0) and np.all(np.diff(knots[1]) > 0)
+    with pytest.raises(ValueError):
+        fit_isotonic([0.3, 0.7], [True])
+    with pytest.raises(ValueError):
+        fit_isotonic([0.3], [True], prior=0.0)
+
+
+def test_calibrated_probabilities_keep_the_identity_map():
+    from ship_dmd_forecast.quiescence import fit_isotonic
+    q, p, seen = _source(40000, 1, slope=1.0)
+    grid = np.linspace(0.15, 0.85, 15)
+    np.testing.assert_allclose(np.interp(grid, *fit_isotonic(p, seen)), grid, atol=0.04)
+
+
+def test_an_overconfident_source_is_recalibrated_to_reliability():
+    from ship_dmd_forecast.quiescence import fit_isotonic
+    q, p, seen = _source(40000, 2, slope=2.0)             # logit twice the true one
+    knots = fit_isotonic(p, seen)
+    fresh_q, fresh_p, fresh_seen = _source(40000, 3, slope=2.0)
+    out = np.interp(fresh_p, *knots)                      # closed form: expit(logit(p) / 2)
+    inside = (fresh_q > 0.15) & (fresh_q < 0.85)          # the regression steps at the ends
+    assert np.max(np.abs(out - fresh_q)[inside]) < 0.04
+    for low in np.arange(0.0, 1.0, 0.1):                  # reliability diagram, 10 bins
+        new = (out >= low) & (out < low + 0.1)
+        if new.sum() >= 500:
+            assert abs(out[new].mean() - fresh_seen[new].mean()) < 0.03
+    raw = fresh_p >= 0.9
+    assert abs(fresh_p[raw].mean() - fresh_seen[raw].mean()) > 0.1   # before
+
+
+def test_few_outcomes_are_shrunk_to_the_identity():
+    from ship_dmd_forecast.quiescence import fit_isotonic
+    q, p, seen = _source(4000, 6, slope=2.0)
+    grid = np.linspace(0.05, 0.95, 19)
+    truth = _expit(_logit(grid) / 2.0)                    # the inverse of the source's map
+    away = [np.abs(np.interp(grid, *fit_isotonic(p[:n], seen[:n])) - grid).max()
+            for n in (0, 30, 4000)]
+    assert away[0] < 1e-12 and away[1] < away[2]
+    assert np.abs(np.interp(grid, *fit_isotonic(p, seen)) - truth).max() < 0.1
+    assert np.abs(np.interp(grid, *fit_isotonic(p, seen, prior=1e9)) - grid).max() < 1e-4
+
+
+def test_online_recalibration_is_causal_and_forgets():
+    from ship_dmd_forecast.quiescence import fit_isotonic, OnlineRecalibration
+    q, p, seen = _source(400, 7, slope=2.0)
+    online = OnlineRecalibration(half_life=50.0)
+    for i in range(400):
+        online.add(p[i], seen[i], known_at=float(i))
+    assert len(online) == 400
+    # at time 199 only the first 200 outcomes are known, weighted by their age
+    knots = fit_isotonic(p[:200], seen[:200], 0.5 ** ((199.0 - np.arange(200)) / 50.0))
+    np.testing.assert_allclose(online(p, 199.0), np.interp(p, *knots), rtol=1e-12)
+    np.testing.assert_allclose(online(0.9, -1.0), 0.9)   # nothing known yet
+    with pytest.raises(ValueError):
+        OnlineRecalibration(half_life=0.0)
+
+
+def test_overconfident_scenario_paths_recalibrated_online():
+    """
+    Paths narrower than the sea: assess over-trusts calm; the online map corrects it.
+
+    At each origin the roll is i.i.d. N(0, sigma^2) over the leads, sigma varying between
+    origins; the paths have 0.7 sigma. P(calm over 4 leads) is erf(thr / (sigma sqrt 2))^4.
+    """
+    from ship_dmd_forecast.quiescence import OnlineRecalibration
+    rng = np.random.default_rng(8)
+    thr, n_op = math.radians(2.5), 4
+    online, raw, fixed, truth = OnlineRecalibration(half_life=1e9), [], [], []
+    for origin in range(1500):
+        sigma = thr * rng.uniform(0.4, 1.6)
+        paths = _roll_paths(0.7 * sigma * rng.standard_normal((200, n_op)))
+        p = assess(paths, NAMES, DT, HISTORY, ROLL, t_op_s=n_op * DT,
+                   confidence=0.5).p_complete[0]
+        seen = observed(_roll_paths(sigma * rng.standard_normal(n_op))[0], NAMES, DT,
+                        HISTORY, ROLL, t_op_s=n_op * DT) == 0
+        raw.append(p), fixed.append(float(online(p, origin))), truth.append(seen)
+        online.add(p, seen, known_at=origin + n_op)
+    raw, fixed, truth = (np.array(a[500:]) for a in (raw, fixed, truth))
+    exact = np.mean(truth)                                  # skill against the base rate
+
+    def gap(prob):                                          # worst bin of >= 50
+        bins = np.minimum((prob * 10).astype(int), 9)
+        return max(abs(prob[bins == b].mean() - truth[bins == b].mean())
+                   for b in range(10) if np.sum(bins == b) >= 50)
+    assert gap(raw) > 0.2 and gap(fixed) < 0.1
+    assert np.mean((fixed - truth) ** 2) < np.mean((raw - truth) ** 2)
+    assert np.mean((fixed - truth) ** 2) < np.mean((exact - truth) ** 2)
+
+
+def test_issued_record_judges_each_issue_by_the_record_that_followed():
+    from ship_dmd_forecast.quiescence import IssuedRecord
+    rng = np.random.default_rng(9)
+    series = np.zeros((400, 3))
+    series[:, 1] = math.radians(2.5) * 1.2 * rng.standard_normal(400)
+    record = IssuedRecord(NAMES, DT, ROLL, 2.0, (0.0, 0.0), 8, half_life_s=1e9)
+    issued, expected = {}, []
+    for end in range(40, 400, 3):                  # history rows end at stamp end * DT
+        history, stamp = series[end - 30:end], end * DT
+        record.resolve(history, stamp)
+        p = rng.uniform()
+        record.issue(stamp, p, history)
+        issued[end] = p
+        if end + 4 <= 400 - 3:                     # judged by a later resolve
+            first = observed(series[end:end + 4], NAMES, DT, series[end - 9:end], ROLL, 2.0,
+                             mean_samples=8)
+            expected.append((p, first == 0, (end + 4) * DT))
+    rows = record.recalibration._rows
+    assert rows == expected[:len(rows)] and len(rows) >= len(expected) - 2
+
+
+def test_report_recalibrates_with_the_callers_records():
+    from ship_dmd_forecast.auto import AutoForecaster
+    from ship_dmd_forecast.config import complete
+    from ship_dmd_forecast.quiescence import report
+    t = np.arange(600) * 0.25
+    series = np.stack([0.5 * np.sin(1.1 * t), 0.03 * np.sin(1.1 * t + 1.0)
+                       + 0.01 * np.sin(0.4 * t), 0.01 * np.sin(1.1 * t - 0.5)], axis=1)
+    names = ['z', 'roll', 'pitch']
+    config = complete({'quiescence_t_op_s': 1.0, 'quiescence_paths': 50, 'samples_per_wave': 8,
+                       'quiescence_mean_waves': 4, 'quiescence_deck_x': -20.0})
+    forecaster, records = AutoForecaster(samples_per_wave=8, now=2), {}
+    for end in range(400, 600, 8):
+        history = series[end - 400:end]
+        forecaster.fit(history, 0.25)
+        level, message, values = report(forecaster, history, names, 0.25, 16, config, 2.0,
+                                        seed=3, records=records, stamp=end * 0.25)
+        values = dict(values)
+        assert level < 3 and len(records) == 1
+    (record,) = records.values()
+    assert int(values['recalibration_outcomes']) == len(record.recalibration) > 10
+    raw = float(values['p_go_now_raw'])
+    assert float(values['p_go_now']) == pytest.approx(
+        float(record.recalibration(raw, end * 0.25)), abs=1e-3)
+    report(forecaster, history, names, 0.25, 16, {**config, 'quiescence_t_op_s': 2.0}, 2.0,
+           seed=3, records=records, stamp=end * 0.25)
+    assert len(records) == 1 and record not in records.values()     # a new event
