@@ -532,7 +532,7 @@ class OnlineRecalibration:
         self._cache = (None, None)
 
     def __len__(self):
-        """Return the number of outcomes added."""
+        """Return the number of outcomes kept."""
         return len(self._rows)
 
     def add(self, p, seen, known_at):
@@ -541,8 +541,11 @@ class OnlineRecalibration:
         self._cache = (None, None)
 
     def knots(self, now):
-        """Return the map at ``now`` (:func:`fit_isotonic`'s knots)."""
+        """Return the map at ``now`` (:func:`fit_isotonic`'s knots); times do not go back."""
         if self._cache[0] != now:
+            # outcomes older than 20 half-lives weigh < 1e-6: dropped, so a node's memory
+            # and time stay bounded
+            self._rows = [row for row in self._rows if now - row[2] < 20 * self.half_life]
             rows = np.array([row for row in self._rows if row[2] <= now]).reshape(-1, 3)
             weights = 0.5 ** ((now - rows[:, 2]) / self.half_life)
             self._cache = (now, fit_isotonic(rows[:, 0], rows[:, 1], weights, self.prior))

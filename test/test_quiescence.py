@@ -332,6 +332,8 @@ def test_online_recalibration_is_causal_and_forgets():
     knots = fit_isotonic(p[:200], seen[:200], 0.5 ** ((199.0 - np.arange(200)) / 50.0))
     np.testing.assert_allclose(online(p, 199.0), np.interp(p, *knots), rtol=1e-12)
     np.testing.assert_allclose(online(0.9, -1.0), 0.9)   # nothing known yet
+    online(0.5, 1399.0)                                   # 20 half-lives on: 0..399 dropped
+    assert len(online) == 0 and online(0.3, 1400.0) == pytest.approx(0.3)
     with pytest.raises(ValueError):
         OnlineRecalibration(half_life=0.0)
 
