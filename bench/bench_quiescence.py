@@ -225,6 +225,24 @@ def beyond_noise(bins):
     return out
 
 
+def chance_within(bins, tolerance=0.1):
+    """
+    Return the probability that a calibrated forecast meets the reliability target.
+
+    For bins of the given counts and mean probabilities, with outcomes Bernoulli(bin mean)
+    and independent (neighbouring origins are not: the true chance is lower), the
+    probability that every bin of at least 20 windows is within ``tolerance``.
+    """
+    from scipy.stats import binom
+    chance = 1.0
+    for mean, _, count in bins:
+        if count >= MIN_BIN:
+            high = math.floor(count * (mean + tolerance) + 1e-9)
+            low = math.ceil(count * (mean - tolerance) - 1e-9)
+            chance *= binom.cdf(high, count, mean) - binom.cdf(low - 1, count, mean)
+    return chance
+
+
 def categorical(p, seen):
     """Return POD, FAR and CSI of "yes when p >= 0.5" (None where undefined)."""
     yes = p >= PROBABILITY_YES
@@ -281,7 +299,8 @@ def skill(label, name, p, p_indep, clim, s, persist):
     gaps = [abs(m - f) for m, f, c in bins if c >= MIN_BIN]
     worst = (f'{max(gaps):.3f} ({len(gaps)} bins >= {MIN_BIN}, '
              f'{sum(g > 0.1 for g in gaps)} beyond 0.1, {len(beyond_noise(bins))} beyond '
-             f'the 95 % binomial interval)' if gaps else 'no bin >= 20')
+             f'the 95 % binomial interval; a calibrated forecast meets +-0.1 with '
+             f'P {chance_within(bins):.2f})' if gaps else 'no bin >= 20')
     pod, far, csi = categorical(p, s)
     line = (f'  {label} | {name} | n {s.size} | base {s.mean():.3f} | BS {bs:.4f} | '
             f'clim {bs_clim:.4f} | BSS {bss:+.3f} | indep-lead BSS {bss_indep:+.3f} | '
@@ -435,7 +454,7 @@ def main(argv=None):
         print(f'  all records [{kind}] | {name} | n {p.size} | reliability max gap '
               f'{max(gaps) if gaps else float("nan"):.3f}, {sum(g > 0.1 for g in gaps)} of '
               f'{len(gaps)} bins beyond 0.1, {len(beyond_noise(bins))} beyond the 95 % '
-              f'binomial interval | bins: ' + ', '.join(
+              f'binomial interval, calibrated P {chance_within(bins):.2f} | bins: ' + ', '.join(
                   f'{m:.2f}->{f:.2f} ({c})' for m, f, c in bins))
         if kind == 'recalibrated':
             figure_rows[name].append(('all records', bins))
