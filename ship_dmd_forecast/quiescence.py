@@ -563,7 +563,8 @@ class IssuedRecord:
     :meth:`issue` after each assessment, :meth:`resolve` with each new history (an issue is
     judged once ``T_op`` after its origin is observed, by :func:`observed`), and
     :attr:`recalibration` (:class:`OnlineRecalibration`) maps the next probabilities. One
-    record per set of limits, ``T_op`` and deck point: a new event starts from the identity.
+    record per set of limits, ``T_op`` and deck point: a new event starts from the identity,
+    and so does a stamp before an issue's (a bag replayed again, a clock reset).
 
     Parameters
     ----------
@@ -590,6 +591,9 @@ class IssuedRecord:
     def resolve(self, history, stamp):
         """Judge the issues whose ``T_op`` is in ``history`` (rows ``dt`` apart, to ``stamp``)."""
         history = np.asarray(history, dtype=float)
+        if any(stamp < origin for origin, _, _ in self._pending):     # time went back
+            self._pending, self.recalibration = [], OnlineRecalibration(
+                self.recalibration.half_life, self.recalibration.prior)
         waiting = []
         for origin, p, tail in self._pending:
             after = int(round((stamp - origin) / self.dt))        # rows since the origin

@@ -389,6 +389,8 @@ def test_issued_record_judges_each_issue_by_the_record_that_followed():
             expected.append((p, first == 0, (end + 4) * DT))
     rows = record.recalibration._rows
     assert rows == expected[:len(rows)] and len(rows) >= len(expected) - 2
+    record.resolve(series[:30], 30 * DT)                 # time went back: a new record
+    assert len(record.recalibration) == 0 and record._pending == []
 
 
 def test_report_recalibrates_with_the_callers_records():
