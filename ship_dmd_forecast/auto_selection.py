@@ -12,16 +12,19 @@ gives the inverse-MSE weights of the incumbent combination. Reasons and measurem
 
 Key decisions (each measured there):
 
-* Candidates :data:`DEFAULT_CANDIDATES`: the study's VAR baseline, a longer-memory VAR and the
-  paper's 5415M ADMD setup in delay form; the naive forecast is always added
-  (``docs/decisions/auto.md#candidates``).
+* Candidates :data:`DEFAULT_CANDIDATES`: the study's VAR baseline, a longer-memory VAR, the
+  paper's 5415M ADMD setup in delay form and the study's VAR on the last 64 waves; the naive
+  forecast is always added (``docs/decisions/auto.md#candidates``,
+  ``docs/decisions/skill-v3.md#recency``).
 * The incumbent is the inverse-MSE combination of the two VARs, weights pooled over
   :data:`COMBINE_POOL_LEADS` leads so they are smooth in the lead (``#incumbent``).
 * Backtests strictly from the past, origins one wave apart; every training window's Gram
   matrix is a difference of prefix sums of one-wave segment Grams, and nested candidates
   share one Cholesky factorisation (``#backtests``).
 * Selection by the mean log loss with a margin of :data:`DEFAULT_MARGIN` Newey-West standard
-  errors (Diebold & Mariano 1995), per wave and variable (``#selection``).
+  errors (Diebold & Mariano 1995), per wave and variable (``#selection``); origins weighted
+  by recency, half-life :data:`SELECTION_HALF_LIFE`, so the 64-wave VAR wins again after a
+  change of sea state or course (``skill-v3.md#recency``).
 * Ill-posed fits (fewer than :data:`OVERFIT_RATIO` rows per regressor) must also beat the
   naive forecast in plain mean square error (``#ill-posed-fits``).
 """
@@ -53,10 +56,10 @@ DEFAULT_COMBINE = 2
 #: Leads pooled on either side, in 32nds of a wave, for the combination weights.
 COMBINE_POOL_LEADS = 8
 #: Half-life [waves] of a backtest origin's weight in the selection, counted back from the
-#: newest. 32 makes the shorter training windows win again within a few tens of waves of a
-#: change of sea state or course; the default, infinite, weighs all origins alike as before
-#: (``docs/decisions/skill-v3.md#recency`` says why and what it takes to switch it on).
-SELECTION_HALF_LIFE = math.inf
+#: newest: with :data:`RECENT_CANDIDATE` the shorter history wins again within a few tens of
+#: waves of a change of sea state or course, and a stationary record keeps its skill
+#: (``docs/decisions/skill-v3.md#recency``; ``math.inf`` weighs all origins alike as before).
+SELECTION_HALF_LIFE = 16.0
 
 
 @dataclass(frozen=True)
@@ -95,12 +98,17 @@ class Candidate:
         return max(1, round(self.lag_stride * samples_per_wave / 32))
 
 
+#: The study's VAR on the last 64 waves: the shorter history of the default set, which wins
+#: after a change of sea state or course (``docs/decisions/skill-v3.md#recency``). On 64 waves
+#: or fewer it is the all-history VAR, and shares its fit and forecast.
+RECENT_CANDIDATE = Candidate(nts=16, lag_stride=2, training_waves=64)
 #: The default candidate set (``docs/decisions/auto.md#candidates``); the combination of the
 #: first two is the incumbent of the selection, and the naive forecast is always added.
 DEFAULT_CANDIDATES = (
     Candidate(nts=16, lag_stride=2),
     Candidate(nts=24, lag_stride=2),
     Candidate(nts=3, lag_stride=1, training_waves=8),
+    RECENT_CANDIDATE,
 )
 #: A candidate set for long histories (``docs/decisions/skill-v3.md#candidates``), used with
 #: ``combine=LONG_HISTORY_COMBINE``: the incumbent combines lags to 1.5 and 2 waves on all
@@ -152,6 +160,9 @@ class CandidateModels:
         Per candidate its training window [samples], a multiple of ``stride``; None: all.
     hosts : list of int
         Per candidate the candidate whose regression has its columns as leading ones.
+    twins : list of int or None
+        Per windowed candidate an earlier one with the same lags and ridge on all the past
+        (its fit wherever the window holds all the past), else None.
     history : int
         Leading samples that only feed lags (the largest lag).
 
@@ -167,6 +178,7 @@ class CandidateModels:
                         else self.stride * max(1, round(c.training_waves * spw / self.stride))
                         for c in self.candidates]
         self.hosts = [self._host(c) for c in range(len(self.candidates))]
+        self.twins = [self._twin(c) for c in range(len(self.candidates))]
 
     def rows(self, x, c):
         """Lagged rows of candidate ``c``; row ``r`` has target ``x[history + 1 + r]``."""
@@ -200,6 +212,16 @@ class CandidateModels:
                     and np.array_equal(lags[:len(self.lags[c])], self.lags[c])):
                 best = d
         return best
+
+    def _twin(self, c):
+        """Return an earlier all-past candidate with ``c``'s lags and ridge, else None."""
+        if self.windows[c] is None:
+            return None
+        for d in range(c):
+            if (self.windows[d] is None and self.candidates[d].ridge == self.candidates[c].ridge
+                    and np.array_equal(self.lags[d], self.lags[c])):
+                return d
+        return None
 
     def solve_hosted(self, gram, n, wanted):
         """
@@ -236,17 +258,27 @@ class CandidateModels:
         n = x.shape[1]
         counts = origins - 1 - self.history            # one-step pairs known at each origin
         out = [None] * len(self.candidates)
+        shared = self._shared(len(origins))
         for host in sorted(set(self.hosts)):
+            wanted = [c for c, h in enumerate(self.hosts) if h == host and c not in shared]
+            if not wanted:
+                continue
             window = self.windows[host]
             gram = self._prefix_grams(self.rows(x, host), counts)
             if window is not None:        # training rows since ``window`` samples before o
                 back = window // self.stride
                 if back < len(origins):   # else every origin trains on all it knows
                     gram[:len(origins) - back] -= gram[back:].copy()
-            wanted = [c for c, h in enumerate(self.hosts) if h == host]
             for c, coefficients in self.solve_hosted(gram, n, wanted).items():
                 out[c] = coefficients
+        for c, twin in shared.items():    # the same array: forecast() shares it too
+            out[c] = out[twin]
         return out
+
+    def _shared(self, count):
+        """Windowed candidates that train on all the past at all ``count`` origins: {c: twin}."""
+        return {c: twin for c, twin in enumerate(self.twins) if twin is not None
+                and self.windows[c] // self.stride >= count}
 
     def refit(self, x, chosen):
         """Fit the candidates ``chosen`` on all of ``x`` (their training rows): {c: coef}."""
@@ -265,7 +297,12 @@ class CandidateModels:
         """Forecast every candidate from every origin, (C, J, steps, n)."""
         out = np.empty((len(self.candidates), len(origins), steps, x.shape[1]))
         for c, lags in enumerate(self.lags):
-            out[c] = recursive_forecast(self.tails(x, origins, c), coefficients[c], lags, steps)
+            twin = self.twins[c]
+            if twin is not None and coefficients[c] is coefficients[twin]:
+                out[c] = out[twin]
+            else:
+                out[c] = recursive_forecast(self.tails(x, origins, c), coefficients[c], lags,
+                                            steps)
         return out
 
     def ill_posed(self, length, n, count, combine):

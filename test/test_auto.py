@@ -4,6 +4,7 @@
 import numpy as np
 import pytest
 
+from ship_dmd_forecast import auto
 from ship_dmd_forecast.auto import AutoForecaster, damped, free_growth, MAX_GROWTH
 from ship_dmd_forecast.auto_calibration import conformal_calibration, conformal_factor
 from ship_dmd_forecast.auto_selection import backtest_origins
@@ -141,7 +142,7 @@ def test_validation():
         AutoForecaster(margin=-1.0)
 
 
-def test_refit_keeps_the_calibration_and_matches_fit():
+def test_refit_keeps_the_calibration_and_matches_fit(monkeypatch):
     x = ar2(1300, seed=26)
     model = AutoForecaster(samples_per_wave=SPW, now=2).fit(x[:1200], DT)
     y = model.forecast(2 * SPW)
@@ -165,9 +166,17 @@ def test_refit_keeps_the_calibration_and_matches_fit():
     assert kept.sum() >= SPW
     np.testing.assert_allclose((new_hi - moved)[kept], (hi - y)[kept], rtol=1e-9, atol=1e-12)
     fresh = AutoForecaster(samples_per_wave=SPW, now=2).fit(x[SPW:1200 + SPW], DT)
-    if (np.array_equal(fresh.selected, selected)
-            and np.array_equal(fresh._climate_weight, model._climate_weight)):
-        np.testing.assert_allclose(moved, fresh.forecast(2 * SPW), rtol=1e-8, atol=1e-8)
+    for c in model._used():
+        np.testing.assert_allclose(model._state['coefficients'][c],
+                                   fresh._state['coefficients'][c], rtol=1e-9, atol=1e-12)
+    # the refit keeps the combination weights too (a fresh fit's differ by a few 1e-3): a
+    # fresh fit given them selects as the last fit did and forecasts as the refit
+    weights = model.weights.copy()
+    monkeypatch.setattr(auto, 'combination_weights', lambda *args: weights)
+    given = AutoForecaster(samples_per_wave=SPW, now=2).fit(x[SPW:1200 + SPW], DT)
+    np.testing.assert_array_equal(given.selected, selected)
+    np.testing.assert_array_equal(given._climate_weight, model._climate_weight)
+    np.testing.assert_allclose(moved, given.forecast(2 * SPW), rtol=1e-8, atol=1e-8)
     with pytest.raises(ValueError, match='variables'):
         model.refit(x[:1200, :1], DT)
     with pytest.raises(ValueError, match='fit'):

@@ -47,18 +47,53 @@ def test_selection_weights_recent_origins():
 
 
 def test_shorter_history_wins_again_after_a_change_of_sea(monkeypatch):
-    """256 waves of one sea: the long-history incumbent; 16 waves after a change: not."""
+    """
+    256 waves of one sea: the long-history incumbent; 16 waves after a change: not, by default.
+
+    16 waves is one selection half-life (``SELECTION_HALF_LIFE``): the origins after the
+    change then carry half the weight of the mean backtest losses, where with uniform
+    weights they carry 16 of 128 origins; on this record uniform weights give the shorter
+    history none of the cells.
+    """
     before = sea(300, 32.0, (0.5, 1.0), 1)
     after = sea(100, 22.0, (-1.0, 0.3), 2)           # another peak period and coupling
     model = AutoForecaster(SPW, now=4)
-    short = [c for c, candidate in enumerate(DEFAULT_CANDIDATES)
+    short = [c for c, candidate in enumerate(model.candidates)
              if candidate.training_waves is not None]
+    stationary = before[:256 * SPW + model.history]
     changed = np.concatenate([before[:240 * SPW + model.history], after[:16 * SPW]])
-    chosen = {}
-    for half_life in (np.inf, 32.0):
-        monkeypatch.setattr(auto_selection, 'SELECTION_HALF_LIFE', half_life)
-        stationary = model.fit(before[:256 * SPW + model.history], 0.5).selected
-        assert not np.isin(stationary, short).any()
-        chosen[half_life] = np.isin(model.fit(changed, 0.5).selected, short).sum()
-    # wave-variable cells on the shorter history, of 12: recency weights bring them back
-    assert chosen[32.0] >= 2 and chosen[32.0] > chosen[np.inf]
+    assert auto_selection.SELECTION_HALF_LIFE == 16.0
+    assert not np.isin(model.fit(stationary, 0.5).selected, short).any()
+    default = np.isin(model.fit(changed, 0.5).selected, short).sum()
+    monkeypatch.setattr(auto_selection, 'SELECTION_HALF_LIFE', np.inf)
+    assert not np.isin(model.fit(stationary, 0.5).selected, short).any()
+    uniform = np.isin(model.fit(changed, 0.5).selected, short).sum()
+    # wave-variable cells on a shorter history, of 12: the recency weights bring them back
+    assert default >= 2 and uniform == 0
+
+
+def test_recent_candidate_shares_the_all_history_fit_on_short_histories():
+    """On 64 waves the 64-wave VAR is the all-history VAR; on 256 its own fit, its window."""
+    from ship_dmd_forecast.auto_selection import (backtest_origins, CandidateModels,
+                                                  RECENT_CANDIDATE)
+    from ship_dmd_forecast.baselines import solve_lagged
+    models = CandidateModels(DEFAULT_CANDIDATES, SPW)
+    recent = DEFAULT_CANDIDATES.index(RECENT_CANDIDATE)
+    twin = models.twins[recent]
+    assert DEFAULT_CANDIDATES[twin].training_waves is None
+    x = sea(300, 32.0, (0.5, 1.0), 3)
+    for waves in (64, 256):
+        history = x[:waves * SPW + models.history]
+        origins = backtest_origins(len(history), models.history, 4 * SPW, SPW)
+        coefficients = models.fit(history, origins)
+        forecasts = models.forecast(history, origins, coefficients, 4 * SPW)
+        if waves == 64:
+            assert coefficients[recent] is coefficients[twin]
+            np.testing.assert_array_equal(forecasts[recent], forecasts[twin])
+        else:        # the newest origin: least squares on the last 64 waves (differences of
+            # prefix Gram matrices: a few 1e-6 relative)
+            rows = models.rows(history, recent)[-64 * SPW:]
+            reference = solve_lagged(rows.T @ rows, x.shape[1], RECENT_CANDIDATE.ridge)
+            np.testing.assert_allclose(coefficients[recent][0], reference, rtol=1e-5,
+                                       atol=1e-7)
+            assert not np.allclose(coefficients[recent][0], coefficients[twin][0])
