@@ -147,10 +147,18 @@ def run_cell(z, dt, settings, timelines, start, controllers=CONTROLLERS):
     return cell
 
 
-def merged(cells):
-    """Merge the saved cells by (bag, stroke, latency, horizon), later runs winning."""
+def merged(cells, no_preview=None):
+    """
+    Merge the saved cells by (bag, stroke, latency, horizon), later runs winning.
+
+    Only the cells run with the no-preview model ``no_preview`` (None: the default's) are
+    taken; cells saved without one were run with ``'hold'``.
+    """
+    no_preview = no_preview or NO_PREVIEW_MODELS[0]
     out = {}
     for cell in cells:
+        if cell.get('no_preview', 'hold') != no_preview:
+            continue
         key = (cell['bag'], cell['stroke_sd'], cell['latency_s'], cell['horizon_s'])
         if key in out:
             out[key]['controllers'].update(cell['controllers'])
@@ -279,12 +287,15 @@ def figure(cells, path):
 def main():
     """Run the bench and print the table."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
-    parser.add_argument('--bags', nargs='+', default=list(BAGS))
+    parser.add_argument('--bags', nargs='+', default=list(BAGS), choices=list(BAGS))
+    parser.add_argument('--bag-dir', type=Path, default=ROOT / 'bags',
+                        help='directory of the bags (for example fresh simulator seeds from '
+                        'make_bags --seed; give them their own --out, the cache is by name)')
     parser.add_argument('--quick', action='store_true')
     parser.add_argument('--duration-s', type=float, default=None,
                         help='first seconds of each full-scale bag (default 2400, quick 900)')
     parser.add_argument('--jobs', type=int, default=1, help='bags run in parallel processes')
-    parser.add_argument('--no-preview', default='hold', choices=NO_PREVIEW_MODELS,
+    parser.add_argument('--no-preview', default='extrapolate', choices=NO_PREVIEW_MODELS,
                         help="the compensator's prediction without a preview")
     parser.add_argument('--controllers', nargs='+', default=list(CONTROLLERS),
                         choices=CONTROLLERS, help='run only these (merged with saved cells)')
@@ -307,7 +318,7 @@ def main():
                                  else (4.0, 8.0, 16.0, 32.0, 64.0))
     args.out.mkdir(parents=True, exist_ok=True)
     if args.step_time:
-        times = step_times(ROOT / 'bags' / args.bags[0], duration, args.out)
+        times = step_times(args.bag_dir / args.bags[0], duration, args.out)
         print(f'{args.bags[0]}, 32 s horizon, 10 Hz, load {os.getloadavg()[0]:.1f}: step '
               + ', '.join(f'{k} p50 {1e3 * v[0]:.2f} ms p99 {1e3 * v[1]:.2f} ms'
                           for k, v in times.items()))
@@ -316,22 +327,22 @@ def main():
     if not args.report:
         # kcs_basin (150 s) is used whole
         lengths = {n: duration if BAGS[n][2] == 1.0 else np.inf for n in args.bags}
-        work = [(ROOT / 'bags' / b, s, lat, h, lengths[b], args.out, args.no_preview,
+        work = [(args.bag_dir / b, s, lat, h, lengths[b], args.out, args.no_preview,
                  args.controllers)
                 for b, s, lat, h in cell_grid(args.bags, horizons, args.strokes)]
         if args.skip_done:
             done = {(c['bag'], c['stroke_sd'], c['latency_s'], c['horizon_s'])
-                    for c in merged(_saved(cells_path))}
+                    for c in merged(_saved(cells_path), args.no_preview)}
             work = [w for w in work if (w[0].name, *w[1:4]) not in done]
         context = multiprocessing.get_context('spawn')
         with context.Pool(args.jobs) as pool, cells_path.open('a') as sink:
             # timelines first, one bag per process, then the cells in priority order
-            pool.starmap(prepare, [(ROOT / 'bags' / n, lengths[n], args.out)
+            pool.starmap(prepare, [(args.bag_dir / n, lengths[n], args.out)
                                    for n in args.bags])
             for cell in pool.imap_unordered(_bench_cell, work):
                 sink.write(json.dumps(cell, default=float) + '\n')
                 sink.flush()
-    cells = merged(_saved(cells_path))
+    cells = merged(_saved(cells_path), args.no_preview)
     stamp = time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())
     print(f'\n{stamp}, load {os.getloadavg()[0]:.1f}, command: {" ".join(sys.argv)}')
     for info in {c['bag']: c['info'] for c in cells}.values():

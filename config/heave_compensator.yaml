@@ -15,6 +15,10 @@ heave_compensator:
     max_acceleration_m_s2: 0.53
     latency_s: 0.0
     actuator_lag_s: 0.0
+    # without a forecast: the measured velocity extrapolated, decaying over 1 s (the
+    # stronger reactive baseline; docs/control.md)
+    no_preview: 'extrapolate'
+    extrapolation_s: 1.0
     # two encounter waves (T_e 16.42 s): one missed forecast is bridged, two are not; the
     # node also needs the forecast to reach the end of the horizon (NOW 4 = 65.7 s ahead)
     max_forecast_age_s: 33.0

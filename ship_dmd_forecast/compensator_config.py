@@ -11,12 +11,14 @@ value read as the forecaster's do. The values of the 5415M case are in
 
 Which parameters can change at run time: the ones the controller reads at every step (the
 forecast age limit, the preview's anchor, the use of the band, the stale timeout). The ones
-that shape the QP (rate, horizon, point, limits, latency, lag) and the topics are read-only:
+that shape the QP or its predictions (rate, horizon, point, limits, latency, lag, the
+no-preview model) and the topics are read-only:
 the QP is built once (:class:`ship_dmd_forecast.control.HeaveCompensator`), and a changed
 limit would need a new one, which a running actuator should not get silently.
 """
 from ship_dmd_forecast import config as contract
 from ship_dmd_forecast.config import EXECUTORS, QOS_CHOICES
+from ship_dmd_forecast.control.compensator import NO_PREVIEW_MODELS
 
 #: Joint name of the actuator in the sensor_msgs/JointState command.
 JOINT = 'compensator'
@@ -62,6 +64,12 @@ PARAMETERS = (
        'age at the step)', low=0.0, read_only=True),
     _p('actuator_lag_s', float, 0.0, 's', 'first-order lag of the actuator that the MPC '
        'models (0: the command is followed exactly)', low=0.0, read_only=True),
+    _p('no_preview', str, 'extrapolate', '', 'point motion predicted without a forecast (and '
+       'blended with the forecast by its band): extrapolate (the measured velocity, decaying '
+       'over extrapolation_s) or hold (the last measurement)', choices=NO_PREVIEW_MODELS,
+       read_only=True),
+    _positive('extrapolation_s', 1.0, 's', 'decay time of the extrapolated velocity of '
+              'no_preview extrapolate', read_only=True),
     _positive('max_forecast_age_s', 40.0, 's', 'a forecast whose last observed sample is '
               'older than this, on the node clock, is not used: the node steps reactively '
               '(no preview) until a fresh one arrives'),

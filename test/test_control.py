@@ -166,18 +166,108 @@ def test_perfect_preview_beats_no_preview_on_a_sinusoid():
     assert perfect < 0.05 * np.std(z)
 
 
-def test_band_weights_blend_preview_toward_no_preview():
+def test_band_limits_blend_preview_toward_no_preview():
     make = {'dt': 0.1, 'horizon_s': 3.0, 'stroke': 1.0, 'velocity': 1.0, 'acceleration': 1.0,
-            'motion_sd': 0.5, 'solver_settings': TIGHT}
+            'solver_settings': TIGHT}
     preview = np.linspace(0.5, -0.5, 30)
     narrow, wide, plain, none = (HeaveCompensator(**make) for _ in range(4))
     assert narrow.step(0.1, preview, preview, preview) == pytest.approx(
         plain.step(0.1, preview), abs=1e-6)
-    huge = np.full(30, 1e9)
-    assert wide.step(0.1, preview, preview - huge, preview + huge) == pytest.approx(
+    assert np.all(narrow.weights == 1.0)
+    # an infinite band (no forecast at those leads) is the no-preview prediction
+    infinite = np.full(30, np.inf)
+    assert wide.step(0.1, preview, -infinite, infinite) == pytest.approx(
         none.step(0.1), abs=1e-6)
-    width = np.full(30, 2 * 1.6448536269514722 * 0.5)      # the climatological width
-    np.testing.assert_allclose(narrow.band_weights(-width / 2, width / 2), 0.5)
+    assert np.all(wide.weights == 0.0)
+
+
+def _blend_run(make, z, preview_error_sd, band_sd, rng, steps=4000, lead=1):
+    """Step a compensator with previews of known error; return it after ``steps``."""
+    comp = HeaveCompensator(**make)
+    n = comp.steps
+    for k in range(steps):
+        future = z[k + 1:k + 1 + n]
+        preview = future + rng.normal(0.0, preview_error_sd, n)
+        comp.step(z[k], preview, preview - 1.6448536269514722 * band_sd,
+                  preview + 1.6448536269514722 * band_sd)
+    return comp
+
+
+def test_band_blend_weight_is_the_minimum_variance_one():
+    # white-noise motion held: the no-preview error variance is 2 s^2 at every lead; a
+    # preview with independent error of sd f and a band of sd b (calibrated when b = f)
+    rng = np.random.default_rng(7)
+    z = rng.normal(0.0, 1.0, 4100)
+    make = {'dt': 0.1, 'horizon_s': 2.0, 'stroke': 5.0, 'velocity': 50.0, 'acceleration': 500.0,
+            'no_preview': 'hold', 'error_memory_s': 1e4}
+    for error_sd, band_sd in ((1.0, 1.0), (2.0, 2.0), (1.0, 0.5), (0.5, 1.0)):
+        comp = _blend_run(make, z, error_sd, band_sd, rng)
+        # E[u^2] = (f / b)^2, so var_f = f^2 whatever the band claims; cov = 0
+        expected = 2.0 / (2.0 + error_sd ** 2)
+        np.testing.assert_allclose(comp.weights, expected, atol=0.06)
+    # a band that is twice as wide today as usual halves the preview's weight in sd terms
+    comp = _blend_run(make, z, 1.0, 1.0, rng)
+    sd = np.full(comp.nodes, 2.0)
+    np.testing.assert_allclose(comp.band_weights(sd), 2.0 / (2.0 + 4.0), atol=0.06)
+
+
+def test_band_protects_against_a_wrong_forecast_with_a_narrow_band():
+    # a forecast that is the motion's mirror image with a confident band: used as is it is
+    # worse than no preview; with its band the blend learns its errors and drops it
+    dt = 0.1
+    z = _sinusoid(np.arange(0.0, 300.0, dt))
+    leads = 0.5 * np.arange(1, 25)
+    timeline = [PointForecast(t0, leads, -_sinusoid(t0 + leads), -_sinusoid(t0 + leads) - 0.01,
+                              -_sinusoid(t0 + leads) + 0.01) for t0 in np.arange(0, 300, 8.0)]
+    start = 1500
+    runs = {mode: simulate(z, dt, SETTINGS, mode, timeline, start=start, anchor_s=0.0)
+            for mode in ('reactive', 'forecast', 'band', 'perfect')}
+    cost = {mode: run['cost'] for mode, run in runs.items()}
+    assert cost['forecast'] > 2.0 * cost['reactive']
+    assert value_captured(cost['band'], cost['reactive'], cost['perfect']) > -0.05
+
+
+def _sine_prediction_errors(model, amplitude=1.0, period=9.0, dt=0.1, lead_s=1.0):
+    """Return the RMS error of ``model``'s no-preview prediction of a sinusoid up to lead_s."""
+    comp = HeaveCompensator(dt, lead_s, 10.0, 10.0, 10.0, no_preview=model)
+    omega = 2 * np.pi / period
+    errors = []
+    for t in np.arange(0.0, 3 * period, dt):
+        comp._observe(amplitude * np.sin(omega * t))
+        truth = amplitude * np.sin(omega * (t + comp.leads_s))
+        errors.append(comp.predict_without_preview() - truth)
+    return np.sqrt(np.mean(np.square(errors[1:])))
+
+
+def test_default_no_preview_extrapolates_and_beats_hold_on_a_sinusoid():
+    comp = HeaveCompensator(0.1, 2.0, 1.0, 1.0, 1.0, latency_s=0.2)
+    assert comp.no_preview == 'extrapolate'
+    comp.step(0.3)
+    comp.step(0.5)
+    lead = comp.leads_s + 0.2
+    # z + w tau (1 - exp(-lead / tau)), w the backward difference, tau 1 s
+    np.testing.assert_allclose(comp.predict_without_preview(),
+                               0.5 + 2.0 * (1.0 - np.exp(-lead)), rtol=1e-12)
+    # on sin(w t) (T = 9 s), leads l = 0.1 ... 1 s, as phasors: the error of a prediction
+    # with gain G(l) on the measurement is e^{iwl} - G(l), mean square over the phase
+    # |e^{iwl} - G|^2 / 2. Held G = 1; extrapolated G = 1 + (1 - e^{-iw dt}) / dt g(l),
+    # g(l) = tau (1 - e^{-l / tau}) with tau 1 s
+    omega, leads, dt = 2 * np.pi / 9.0, 0.1 * np.arange(1, 11), 0.1
+    rotation = np.exp(1j * omega * leads)
+    gain = 1.0 + (1.0 - np.exp(-1j * omega * dt)) / dt * (1.0 - np.exp(-leads))
+    held = np.sqrt(np.mean(np.abs(rotation - 1.0) ** 2 / 2.0))
+    extrapolated = np.sqrt(np.mean(np.abs(rotation - gain) ** 2 / 2.0))
+    assert _sine_prediction_errors('hold') == pytest.approx(held, rel=0.03)
+    assert _sine_prediction_errors('extrapolate') == pytest.approx(extrapolated, rel=0.03)
+    assert extrapolated < 0.5 * held
+    # and in closed loop: the reactive MPC's residual with the default is below hold's
+    t = np.arange(0.0, 120.0, 0.1)
+    z = 0.8 * np.sin(2 * np.pi * t / 8.0)
+    make = {'dt': 0.1, 'horizon_s': 6.0, 'stroke': 1.0, 'velocity': 1.0, 'acceleration': 1.0,
+            'latency_s': 0.3}
+    extrapolated = _closed_loop_rms(HeaveCompensator(**make), z, False)
+    held_loop = _closed_loop_rms(HeaveCompensator(**make, no_preview='hold'), z, False)
+    assert extrapolated < 0.5 * held_loop
 
 
 def test_bad_input_raises():
@@ -185,7 +275,8 @@ def test_bad_input_raises():
     good = np.zeros(comp.steps)
     for args in [(np.nan,), (np.inf,), (0.0, np.zeros(comp.steps - 1)),
                  (0.0, np.r_[good[:-1], np.nan]), (0.0, good, good), (0.0, None, good, good),
-                 (0.0, good, good + 1.0, good)]:
+                 (0.0, good, good + 1.0, good), (0.0, good, good + np.inf, good + np.inf),
+                 (0.0, good, good - np.inf, good - np.inf), (0.0, np.r_[good[:-1], np.inf])]:
         with pytest.raises(ValueError):
             comp.step(*args)
     make = {'dt': 0.1, 'horizon_s': 2.0, 'stroke': 1.0, 'velocity': 1.0, 'acceleration': 1.0}
@@ -250,7 +341,7 @@ def test_preview_and_point_forecast_band():
                                        anchor_s=0.0)
     np.testing.assert_allclose(preview, [7.0, 8.0, 20.0])      # linear: 2 (3 + lead)
     np.testing.assert_allclose((upper - lower)[:2], 2.0)
-    assert upper[2] - lower[2] > 1e8                           # past the forecast's end
+    assert lower[2] == -np.inf and upper[2] == np.inf          # past the forecast's end
     shifted, _, _ = preview_at(forecast, 103.0, np.array([0.0]), 7.0, 103.0, anchor_s=1.0)
     np.testing.assert_allclose(shifted, 7.0)                   # anchored to the measurement
     # band of a deck point: heave band only -> the same half-width; pitch band -> |x| times

@@ -423,8 +423,20 @@ def test_parameters_are_checked_with_reasons(ros_context):
         assert (described.integer_range[0].from_value,
                 described.integer_range[0].to_value) == (1, 10000)
         assert '[m]' in node.describe_parameter('point_x_m').description
+        # the default no-preview model is the extrapolating one, and it reaches the MPC
+        assert node.get_parameter('no_preview').value == 'extrapolate'
+        assert node.compensator.no_preview == 'extrapolate'
+        assert node.compensator.extrapolation_s == 1.0
     finally:
         node.destroy_node()
+    node = make_node(no_preview='hold', extrapolation_s=2.0)
+    try:
+        assert node.compensator.no_preview == 'hold'
+        assert node.compensator.extrapolation_s == 2.0
+    finally:
+        node.destroy_node()
+    with pytest.raises(ValueError, match='no_preview'):
+        HeaveCompensatorNode(parameter_overrides=[Parameter('no_preview', value='linear')])
 
 
 # -- processes ---------------------------------------------------------------------------------
@@ -483,7 +495,8 @@ def _yaml_settings():
     return (c['point_x_m'], c['point_y_m']), {
         'horizon_s': c['horizon_s'], 'stroke': c['stroke_m'],
         'velocity': c['max_velocity_m_s'], 'acceleration': c['max_acceleration_m_s2'],
-        'latency_s': c['latency_s'], 'actuator_lag_s': c['actuator_lag_s']}
+        'latency_s': c['latency_s'], 'actuator_lag_s': c['actuator_lag_s'],
+        'no_preview': c['no_preview'], 'extrapolation_s': c['extrapolation_s']}
 
 
 def _start_pipeline(procs, tmp_path, rate, duration, forecaster=(), compensator=(),

@@ -14,8 +14,8 @@ an offline :func:`simulate` run).
 - :func:`preview_at` turns the latest forecast into the compensator's preview at the control
   leads: interpolated in time, shifted by the measured point motion minus the forecast at
   the measurement's time, the shift decaying over ``anchor_s`` (the forecast is up to a wave
-  old), and past the forecast's end the band is made infinite (the compensator then uses
-  its no-preview prediction there).
+  old), and past the forecast's end the band is infinite (``-inf`` to ``inf``: the
+  compensator then uses its no-preview prediction there).
 - :func:`simulate` runs one controller mode over a point-motion series at the control rate:
   at control time ``t_k`` it measures ``z(t_k - latency)``, uses the newest forecast issued
   at or before ``t_k - latency``, and the command's actual position acts at ``t_{k+1}``.
@@ -29,9 +29,6 @@ from ship_dmd_forecast.control.deck import point_sensitivities, point_vertical_m
 
 #: Controller modes of :func:`simulate`.
 MODES = ('none', 'reactive', 'forecast', 'band', 'perfect')
-
-#: Band half-width [m] standing for "no forecast here" past a forecast's end.
-NO_FORECAST_HALF_WIDTH = 1e9
 
 
 @dataclass(frozen=True)
@@ -115,7 +112,7 @@ def preview_at(forecast, now_s, leads_s, measured, measured_time_s, anchor_s=2.0
     if forecast.lower is None:
         return preview, None, None
     half = 0.5 * np.interp(target, times, forecast.upper - forecast.lower)
-    half[target > times[-1]] = NO_FORECAST_HALF_WIDTH
+    half[target > times[-1]] = np.inf
     return preview, preview - half, preview + half
 
 

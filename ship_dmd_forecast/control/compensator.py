@@ -19,11 +19,14 @@ Decisions (details in docs/control.md):
   projected onto the interval that keeps the next state inside the stroke, the velocity
   limit and the braking envelope (``|p + v|v|/(2A) + v dt/2| <= S``), which is invariant;
   a solver failure returns the braking command of that interval and is counted.
-- No preview: the point motion is predicted from the (delayed) measurements alone, held
-  (``'hold'``) or extrapolated with a decaying velocity (``'extrapolate'``).
-- Band: each lead's preview is shrunk toward the no-preview prediction with the weight
-  ``1 / (1 + (band width / climatological width)^2)``, the minimum-variance blend when the
-  no-preview error is climatological.
+- No preview: the point motion is predicted from the (delayed) measurements alone,
+  extrapolated with a decaying velocity (``'extrapolate'``, the default) or held
+  (``'hold'``).
+- Band: each lead's preview is blended with the no-preview prediction, with the weight that
+  minimises the mean square error of the blend given both predictions' error moments,
+  scored online against the measurements as they arrive (causal). Today's band, relative
+  to the band's usual width, scales the preview's error, so a band wider than usual hands
+  that lead to the no-preview prediction.
 """
 import math
 
@@ -35,7 +38,7 @@ import scipy.sparse as sparse
 Z90 = 1.6448536269514722
 
 #: No-preview models of the point motion.
-NO_PREVIEW_MODELS = ('hold', 'extrapolate')
+NO_PREVIEW_MODELS = ('extrapolate', 'hold')
 
 #: OSQP settings (tolerances in metres; the limits do not rest on them, see the module notes).
 SOLVER_SETTINGS = {'eps_abs': 1e-3, 'eps_rel': 1e-3, 'max_iter': 4000, 'polishing': False,
@@ -90,15 +93,16 @@ class HeaveCompensator:
         Time constant [s] of a first-order lag from the commanded to the actual position,
         ``y[k+1] = e y[k] + (1 - e) p[k+1]``, ``e = exp(-dt / lag)``; the residual is
         ``z + y``. 0: no lag.
-    no_preview : {'hold', 'extrapolate'}, optional
-        Point motion predicted without a preview: the last measurement held, or
+    no_preview : {'extrapolate', 'hold'}, optional
+        Point motion predicted without a preview (and by the band blend):
         ``z + w tau (1 - exp(-lead / tau))`` with ``w`` the measured velocity (backward
-        difference) and ``tau = extrapolation_s``, lead counted from the measurement.
+        difference) and ``tau = extrapolation_s``, lead counted from the measurement; or
+        the last measurement held.
     extrapolation_s : float, optional
         Decay time of the extrapolated velocity [s].
-    motion_sd : float, optional
-        Standard deviation of the point motion [m] for the climatological band width
-        ``2 Z90 motion_sd``; default: estimated from the measurements seen so far.
+    error_memory_s : float, optional
+        Time constant [s] of the online error moments of the band blend (exponential
+        forgetting once that many steps are scored); default ``10 horizon_s``.
     effort : float, optional
         Weight of the effort terms, ``effort S^2 sum((a/A)^2 + (da/A)^2 + (v/V)^2)``
         against the residual's ``sum((z + y)^2)`` [m^2].
@@ -115,6 +119,30 @@ class HeaveCompensator:
         ``steps``, ``solver_failures`` (safe command returned), ``inaccurate`` (OSQP
         solved inaccurate, used), ``projected`` (acceleration moved by more than 1e-3 A
         onto the safe interval), ``clipped`` (final guard acted; should stay 0).
+    weights : ndarray or None
+        The band blend's weight of the preview at the QP's nodes in the last step (None
+        without a band).
+
+    Notes
+    -----
+    How ``lower`` and ``upper`` are used: to blend the preview with the no-preview
+    prediction, lead by lead (no constraint tightening: the limits are the actuator's and
+    stay hard). At the QP's node leads ``L`` the compensator scores, as each measurement
+    arrives, the predictions it made ``L`` steps (plus the latency) earlier: the no-preview
+    error ``e_n`` always, and where a band was given the preview's error ``e_f`` and the
+    band's standard deviation ``s = (upper - lower) / (2 Z90)``. Running means (then
+    exponentially forgetting, ``error_memory_s``) give ``E[e_n^2]``, ``E[e_f^2]``,
+    ``E[s^2]`` and ``E[e_n e_f]``; the last three start from a calibrated band
+    (``E[e_f^2] = E[s^2]``) uncorrelated with ``e_n``, worth one horizon of samples. With
+    today's band ``s``, the preview's error variance is ``E[e_f^2] s^2 / E[s^2]`` (the
+    measured error, scaled by how much wider or narrower this band is than usual) and its
+    covariance with the no-preview error ``rho sqrt(var_n var_f)``, ``rho`` the measured
+    correlation. The prediction is ``no-preview + w (preview - no-preview)`` with the
+    minimum-variance ``w = (var_n - cov) / (var_n + var_f - 2 cov)``, clipped to [0, 1].
+    So a lead where the preview has been the better prediction keeps it, unless today's
+    band is much wider than usual; an infinite band (no forecast at that lead) drops it.
+    Before the no-preview prediction has been scored at a lead, the preview is used as
+    given there.
 
     Raises
     ------
@@ -124,8 +152,9 @@ class HeaveCompensator:
     """
 
     def __init__(self, dt, horizon_s, stroke, velocity, acceleration, latency_s=0.0,
-                 actuator_lag_s=0.0, no_preview='hold', extrapolation_s=1.0, motion_sd=None,
-                 effort=1e-3, fine_steps=20, max_nodes=60, solver_settings=None):
+                 actuator_lag_s=0.0, no_preview='extrapolate', extrapolation_s=1.0,
+                 error_memory_s=None, effort=1e-3, fine_steps=20, max_nodes=60,
+                 solver_settings=None):
         """Check the parameters and build the QP once."""
         self.dt = _positive('dt', dt)
         self.horizon_s = _positive('horizon_s', horizon_s)
@@ -139,10 +168,11 @@ class HeaveCompensator:
         if no_preview not in NO_PREVIEW_MODELS:
             raise ValueError(f'no_preview must be one of {NO_PREVIEW_MODELS}, got {no_preview!r}')
         self.no_preview = no_preview
-        self.motion_sd = None if motion_sd is None else _positive('motion_sd', motion_sd)
         self.steps = int(round(self.horizon_s / self.dt))
         if self.steps < 2:
             raise ValueError(f'horizon_s must hold at least 2 steps of dt, got {horizon_s!r}')
+        self.error_memory_s = (10.0 * self.horizon_s if error_memory_s is None
+                               else _positive('error_memory_s', error_memory_s))
         self.leads_s = self.dt * np.arange(1, self.steps + 1)
         if int(fine_steps) < 1 or int(max_nodes) < 2:
             raise ValueError(f'fine_steps >= 1 and max_nodes >= 2 needed, got {fine_steps}, '
@@ -225,7 +255,15 @@ class HeaveCompensator:
         self.position, self.velocity_state, self.acceleration_state = position, velocity, 0.0
         self.actual_position = position
         self._measured = None          # (value, previous value) of the point motion [m]
-        self._moments = [0, 0.0, 0.0]  # count, mean, sum of squared deviations (Welford)
+        self.weights = None
+        # the predictions at the node leads of the last steps, scored when their target
+        # time is measured: no-preview, preview, band sd (NaN: none)
+        rows = self.steps + int(round(self.latency_s / self.dt)) + 1
+        self._made = np.full((3, rows, self.nodes), np.nan)
+        self._made_count = 0
+        # running moments at the node leads: E[e_n^2] (count 'n'); E[e_f^2], E[s^2],
+        # E[e_n e_f] over the steps with a band (count 'f')
+        self._moments = {k: np.zeros(self.nodes) for k in ('nn', 'n', 'ff', 'ss', 'nf', 'f')}
 
     # -- predictions -----------------------------------------------------------------------
     def predict_without_preview(self):
@@ -248,30 +286,68 @@ class HeaveCompensator:
         tau = self.extrapolation_s
         return value + rate * tau * (1.0 - np.exp(-lead / tau))
 
-    def climatological_width(self):
-        """Return the 90 % band width of the point motion from ``motion_sd`` or the data [m]."""
-        if self.motion_sd is not None:
-            return 2.0 * Z90 * self.motion_sd
-        count, _, squares = self._moments
-        return 2.0 * Z90 * math.sqrt(squares / (count - 1)) if count > 1 else 0.0
-
-    def band_weights(self, lower, upper):
+    def band_weights(self, sd):
         """
-        Return the confidence weight of the preview at each lead.
+        Return the blend weight of the preview at the QP's nodes (class notes).
 
-        ``1 / (1 + (width / climatological width)^2)``; 0 when no climatological width is
-        known yet.
+        Parameters
+        ----------
+        sd : ndarray, shape (nodes,)
+            The band as a standard deviation at the node leads [m], ``(upper - lower) /
+            (2 Z90)``; inf where there is no forecast.
+
         """
-        clim = self.climatological_width()
-        if clim <= 0.0:
-            return np.zeros(self.steps)
-        return 1.0 / (1.0 + ((upper - lower) / clim) ** 2)
+        m = self._moments
+        var_n = np.where(m['n'] > 0, m['nn'], np.inf)
+        scored = m['f'] > 0
+        with np.errstate(invalid='ignore', over='ignore', divide='ignore'):
+            # the measured mean square error, scaled by (today's band / its rms)^2
+            var_f = np.where(scored, m['ff'] * sd * sd / np.maximum(m['ss'], 1e-300),
+                             sd * sd)
+            rho = np.where(scored, m['nf'] / np.sqrt(m['nn'] * m['ff']), 0.0)
+            cov = np.clip(np.nan_to_num(rho), -1.0, 1.0) * np.sqrt(var_n * var_f)
+            gap = var_n + var_f - 2.0 * cov
+            weight = np.where(gap > 0.0, (var_n - cov) / gap, 1.0)
+        weight = np.where(np.isinf(var_n), 1.0, weight)
+        return np.clip(np.where(np.isinf(sd), 0.0, weight), 0.0, 1.0)
 
-    def _vector(self, name, values):
+    def _score(self, z):
+        """Score the predictions whose target time ``z`` measures; update the moments."""
+        leads = self._node_index + 1 + int(round(self.latency_s / self.dt))
+        made = self._made_count - leads               # the step each prediction was made
+        rows = made % self._made.shape[1]
+        no_preview, preview, sd = self._made[:, rows, np.arange(self.nodes)] * np.where(
+            made >= 0, 1.0, np.nan)
+        error_n, error_f = z - no_preview, z - preview
+        m, memory = self._moments, self.error_memory_s / self.dt
+        seen = np.isfinite(error_n)
+        m['n'] += seen
+        alpha = np.where(seen, 1.0 / np.minimum(np.maximum(m['n'], 1.0), memory), 0.0)
+        m['nn'] += alpha * (np.nan_to_num(error_n * error_n) - m['nn'])
+        banded = seen & np.isfinite(error_f) & np.isfinite(sd)
+        first = banded & (m['f'] == 0)
+        # prior: one horizon of samples of a calibrated band, uncorrelated with e_n
+        m['ss'] = np.where(first, sd * sd, m['ss'])
+        m['ff'] = np.where(first, sd * sd, m['ff'])
+        m['f'] += np.where(first, self.steps, 0) + banded
+        alpha = np.where(banded, 1.0 / np.minimum(np.maximum(m['f'], 1.0), memory), 0.0)
+        for key, value in (('ff', error_f * error_f), ('ss', sd * sd),
+                           ('nf', error_n * error_f)):
+            m[key] += alpha * (np.nan_to_num(value) - m[key])
+
+    def _remember(self, no_preview, preview, sd):
+        row = self._made_count % self._made.shape[1]
+        self._made[0, row] = no_preview
+        self._made[1, row] = np.nan if preview is None else preview
+        self._made[2, row] = np.nan if sd is None else sd
+        self._made_count += 1
+
+    def _vector(self, name, values, infinite=0.0):
+        """Return ``values`` checked: the length, finite (or ``infinite`` where allowed)."""
         values = np.asarray(values, dtype=float)
         if values.shape != (self.steps,):
             raise ValueError(f'{name} must have shape ({self.steps},), got {values.shape}')
-        if not np.all(np.isfinite(values)):
+        if not np.all(np.isfinite(values) | (values == infinite)):
             raise ValueError(f'{name} holds NaN or inf')
         return values
 
@@ -287,7 +363,8 @@ class HeaveCompensator:
         preview : array_like, shape (N,), optional
             Predicted point motion [m] at ``leads_s`` from now; None: no preview.
         lower, upper : array_like, shape (N,), optional
-            Band of the preview at the same leads [m] (both or neither, with a preview).
+            Band of the preview at the same leads [m] (both or neither, with a preview);
+            ``-inf`` / ``inf`` where there is no forecast. Used as the class notes say.
 
         Returns
         -------
@@ -299,7 +376,8 @@ class HeaveCompensator:
         ------
         ValueError
             On a non-finite measurement, a preview or band of the wrong length or with NaN
-            or inf, a band without preview or with ``lower > upper``.
+            (or inf in the preview, ``+inf`` in ``lower``, ``-inf`` in ``upper``), a band
+            without preview or with ``lower > upper``.
 
         """
         z_measured = float(z_measured)
@@ -310,35 +388,35 @@ class HeaveCompensator:
         if preview is not None:
             preview = self._vector('preview', preview)
         if lower is not None:
-            lower, upper = self._vector('lower', lower), self._vector('upper', upper)
+            lower = self._vector('lower', lower, -np.inf)
+            upper = self._vector('upper', upper, np.inf)
             if np.any(lower > upper):
                 raise ValueError('lower exceeds upper')
         self._observe(z_measured)
-        predicted = self.predict_without_preview()
+        self._score(z_measured)
+        nodes = self._node_index
+        own = predicted = self.predict_without_preview()[nodes]
+        ahead = sd = self.weights = None
         if preview is not None:
-            if lower is None:
-                predicted = preview
-            else:
-                weight = self.band_weights(lower, upper)
-                predicted = predicted + weight * (preview - predicted)
+            ahead = predicted = preview[nodes]
+            if lower is not None:
+                sd = (upper[nodes] - lower[nodes]) / (2.0 * Z90)
+                self.weights = self.band_weights(sd)
+                predicted = own + self.weights * (ahead - own)
+        self._remember(own, ahead, sd)
         self.counters['steps'] += 1
         return self._command(self._solve(predicted))
 
     def _observe(self, z):
         previous = None if self._measured is None else self._measured[0]
         self._measured = (z, previous)
-        moments = self._moments
-        moments[0] += 1
-        delta = z - moments[1]
-        moments[1] += delta / moments[0]
-        moments[2] += delta * (z - moments[1])
 
     def _solve(self, predicted):
-        """Return the QP's first acceleration, or None on a solver failure."""
+        """Return the QP's first acceleration for ``predicted`` at the nodes, or None."""
         dt, p0, v0 = self.dt, self.position, self.velocity_state
         q = self._q
         q[:] = 0.0
-        q[self._residual_slice] = 2.0 * self._node_weight * predicted[self._node_index]
+        q[self._residual_slice] = 2.0 * self._node_weight * predicted
         q[0] = -self._rate_weight * self.acceleration_state
         first = np.zeros(self._dynamics_rows)
         n = self.nodes

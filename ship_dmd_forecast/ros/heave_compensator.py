@@ -242,7 +242,8 @@ class HeaveCompensatorNode(ContractLifecycleNode):
         self.compensator = HeaveCompensator(
             self.dt, c['horizon_s'], c['stroke_m'], c['max_velocity_m_s'],
             c['max_acceleration_m_s2'], latency_s=c['latency_s'],
-            actuator_lag_s=c['actuator_lag_s'])
+            actuator_lag_s=c['actuator_lag_s'], no_preview=c['no_preview'],
+            extrapolation_s=c['extrapolation_s'])
         self.preview_source = ForecastPreview(self.point)
         self._odometry = KindExtractor('odometry', resolve(list(MOTIONS)))
         self.measurement = None       # (stamp_ns, point motion [m]) of the last odometry
