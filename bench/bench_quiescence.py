@@ -37,7 +37,8 @@ wave 160, looked at while writing this), and fresh records simulated with other 
 sea, seeds 7 and 11). ``--raw DIR`` keeps the per-origin probabilities and outcomes,
 ``--from-raw DIR`` summarises them again without the forecasts. Usage:
 ``python bench/bench_quiescence.py [--bags NAME ...] [--paths 200] [--spacing 0.5]
-[--fresh BAG:SEED:SECONDS ...] [--raw DIR] [--from-raw DIR] [--figure docs/quiescence/x.png]``.
+[--fresh BAG:SEED:SECONDS ...] [--cache DIR] [--raw DIR] [--from-raw DIR]
+[--figure docs/quiescence/x.png]``.
 """
 import argparse
 import math
@@ -366,10 +367,21 @@ def figure(figure_rows, path):
     print(f'figure: {path}')
 
 
-def fresh_record(name, seed, duration_s):
-    """Simulate bag ``name`` afresh with another seed and length; return its path."""
+def fresh_record(name, seed, duration_s, cache=None):
+    """
+    Simulate bag ``name`` afresh with another seed and length; return its path.
+
+    With ``cache``, a record simulated there before with the same arguments is reused (the
+    simulation is deterministic given the seed).
+    """
     from ship_dmd_forecast.bagio.make_bags import make_bags
-    out = pathlib.Path(tempfile.mkdtemp(prefix='quiescence_fresh_'))
+    if cache is None:
+        out = pathlib.Path(tempfile.mkdtemp(prefix='quiescence_fresh_'))
+    else:
+        out = cache / f'{name}_seed{seed}_{duration_s:g}s'
+        if (out / name).exists():
+            return out / name
+        out.mkdir(parents=True, exist_ok=True)
     make_bags(out, names=[name], seed=seed, duration_s=duration_s,
               log=lambda line: print(f'fresh record: {line}', flush=True))
     return out / name
@@ -415,7 +427,7 @@ def records(args):
                       name.split('_')[0]))
     for label, path, case in specs:
         if isinstance(path, tuple):
-            path = fresh_record(*path)
+            path = fresh_record(*path, cache=args.cache)
         values, dt, names = load(path, case)
         window = ((0, DEVELOPMENT_WAVES) if args.development else
                   (DEVELOPMENT_WAVES, None) if label == '5415m_course_keeping' else (0, None))
@@ -439,6 +451,8 @@ def main(argv=None):
                         help='write the per-origin probabilities and outcomes here (.npz)')
     parser.add_argument('--from-raw', type=pathlib.Path,
                         help='summarise the .npz files of an earlier --raw run instead')
+    parser.add_argument('--cache', type=pathlib.Path,
+                        help='keep the fresh records here and reuse them on a later run')
     parser.add_argument('--figure', type=pathlib.Path,
                         default=ROOT / 'docs' / 'quiescence' / 'reliability.png')
     args = parser.parse_args(argv)
