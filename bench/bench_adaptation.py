@@ -139,11 +139,18 @@ def run_stationary(path, options):
     origins = np.sort(rng.choice(np.arange(first, x.shape[0] - steps + 1),
                                  min(options.windows, x.shape[0] - steps + 1 - first),
                                  replace=False))
-    rows = []
+    rows, first_scores = [], None
     for key, model in autos.items():
         results = [score(model, key[1], x[o - past:o], dt, x[o:o + steps]) for o in origins]
+        nrmse = np.array([r[0] for r in results])                  # (windows, NOWS)
+        first_scores = nrmse if first_scores is None else first_scores
+        # paired against the first row on the same windows: mean difference +- its error
+        difference = nrmse - first_scores
+        error = difference.std(axis=0, ddof=1) / np.sqrt(len(origins)) if len(origins) > 1 \
+            else np.zeros(len(NOWS))
+        paired = ' / '.join(f'{m:+.3f}+-{e:.3f}' for m, e in zip(difference.mean(axis=0), error))
         rows.append(f'| {path.name} ({len(origins)} windows, {waves} waves) | {key[0]} | '
-                    f'{key[1]:g} | {fmt(np.median([r[0] for r in results], axis=0))} | '
+                    f'{key[1]:g} | {fmt(np.median(nrmse, axis=0))} | {paired} | '
                     f'{np.mean([r[1] for r in results]):.3f} | '
                     f'{np.mean([r[2] for r in results]):.2f} |')
     return rows
@@ -175,9 +182,9 @@ def main():
     if options.stationary:
         print(f'\nstationary records: held-out windows of the second half, seed '
               f'{options.seed}\n')
-        print('| record | set | half-life | NRMSE NOW 1 / 2 / 4 | 90 % coverage | '
-              'shorter-history share |')
-        print('|---|---|---|---|---|---|')
+        print('| record | set | half-life | NRMSE NOW 1 / 2 / 4 | mean paired difference to '
+              'the first row | 90 % coverage | shorter-history share |')
+        print('|---|---|---|---|---|---|---|')
         for path in options.stationary:
             print(*run_stationary(path, options), sep='\n', flush=True)
 
