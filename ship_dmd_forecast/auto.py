@@ -23,14 +23,17 @@ public names are importable from here too. Every decision below is recorded with
 measurement and command in ``docs/decisions/auto.md``:
 
 * Candidates: the study's VAR baseline (lags 0..32 step 2, all the past), a longer memory
-  (lags 0..48) and the paper's ADMD(8, 2, 2) in delay form; the naive forecast (window mean,
-  or last value of a drifting variable) is always one (``#candidates``, ``#naive-forecast``).
+  (lags 0..48), the paper's ADMD(8, 2, 2) in delay form and the study's VAR on the last 64
+  waves (the shorter history, which wins after a change of sea or course); the naive
+  forecast (window mean, or last value of a drifting variable) is always one
+  (``#candidates``, ``#naive-forecast``, ``skill-v3.md#recency``).
 * The incumbent is the inverse-MSE combination of the two VARs (Bates & Granger 1969),
   weights smooth in the lead (``#incumbent``).
 * Rolling-origin backtests one wave apart, strictly from the past, batched through prefix
   Gram matrices and shared Cholesky factors (``#backtests``).
-* Another candidate replaces the incumbent per wave and variable only if its mean log loss
-  is lower by 3 Newey-West standard errors (``#selection``); an ill-posed fit must also beat
+* Another candidate replaces the incumbent per wave and variable only if its mean log loss,
+  origins weighted with a 16-wave half-life (``skill-v3.md#recency``), is lower by 3
+  Newey-West standard errors (``#selection``); an ill-posed fit must also beat
   the naive forecast in plain mean square error (``#ill-posed-fits``).
 * Growing fits are damped to a free-response growth of 2 over the horizon; selection reads
   the undamped backtests, calibration the damped ones (``#bounded-forecasts``).
@@ -256,8 +259,9 @@ class AutoForecaster:
             forecasts = self._combined(forecasts, truth + valid * anchors[1:, None], valid)
         anomaly = forecasts[:, 1:] - anchors[None, 1:, None]
         radius = POOL_LEADS * spw // 32
-        alpha = pooled(np.sum(valid * truth * anomaly, axis=1), radius) / np.maximum(
-            pooled(np.sum(valid * anomaly ** 2, axis=1), radius), np.finfo(float).tiny)
+        with np.errstate(over='ignore'):       # a runaway candidate: alpha clips to 0 or 1
+            alpha = pooled(np.sum(valid * truth * anomaly, axis=1), radius) / np.maximum(
+                pooled(np.sum(valid * anomaly ** 2, axis=1), radius), np.finfo(float).tiny)
         alpha = np.clip(alpha, 0.0, 1.0) if self.shrink else np.ones_like(alpha)  # (C, H, n)
         # rows: the candidates, the naive forecast, the combination (if any)
         errors = self._with_naive(valid * (truth - alpha[:, None] * anomaly),
