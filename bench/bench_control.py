@@ -15,6 +15,8 @@ Controllers in one run: none (passive), reactive (MPC, no preview), paper (MPC +
 ADMD forecast), auto (MPC + AutoForecaster), auto+band (its band hedges the preview), perfect
 (the true future as preview). Scored on the same window for all: from the first forecast on.
 Limits: stroke = factor x sd(z); velocity 1.5 sd(dz/dt), acceleration 1.5 sd(d2z/dt2).
+Horizon, latency and the no-preview extrapolation's decay time (1 s) are full-scale times,
+Froude-scaled for kcs_basin.
 
 Usage::
 
@@ -61,6 +63,8 @@ FULL_SCALE_DT = 0.1
 LATENCIES_S = (0.0, 0.3)
 STROKES_SD = (0.5, 1.0, 2.0)
 HORIZON_S = 32.0
+#: Decay time of the no-preview model's extrapolated velocity [s, full scale].
+EXTRAPOLATION_S = 1.0
 
 
 def deck_motion(bag):
@@ -217,7 +221,7 @@ def bench_cell(bag, stroke_sd, latency, horizon, duration_s, cache, no_preview,
     dt, scale = plant['dt'], plant['scale']
     settings = dict(plant['limits'], stroke=stroke_sd * plant['info']['sd_m'],
                     horizon_s=horizon * scale, latency_s=round(latency * scale / dt) * dt,
-                    no_preview=no_preview)
+                    no_preview=no_preview, extrapolation_s=EXTRAPOLATION_S * scale)
     begin = time.perf_counter()
     result = run_cell(plant['z'], dt, settings, plant['timelines'], plant['start'],
                       controllers)
