@@ -207,6 +207,8 @@ class ForecastEngine:
         period = c['encounter_period'] if c['encounter_period'] > 0 else None
         dt = period / c['samples_per_wave'] if period else None
         # with an estimated T_e the gap limit follows dt; start from a generous bound
+        # the calm-window record judges earlier issues on the rows of this grid
+        self._quiescence_records, self._quiescence_resets = {}, 0
         self.grid = GridResampler(c['variables'], dt, capacity=self.window_length,
                                   max_gap_s=max_gap_s(c, dt or 1.0),
                                   te_variable=c['te_variable'], estimator=estimator,
@@ -439,13 +441,19 @@ class ForecastEngine:
         Return the calm-window status of the last refit: ``(level, message, key_values)``.
 
         :func:`ship_dmd_forecast.quiescence.report` on the window just fitted (``auto``'s
-        scenario paths; ``paper`` has none and reports ``unavailable``). Call it right after
-        a forecast, as the node does.
+        scenario paths; ``paper`` has none and reports ``unavailable``), its probabilities
+        recalibrated online against the outcomes of the earlier issues on this grid (a grid
+        reset or rebuild starts that record afresh: its rows are no longer contiguous). Call
+        it right after a forecast, as the node does.
         """
-        _, window = self.grid.ring.window()
+        stamps, window = self.grid.ring.window()
+        if self.resets != self._quiescence_resets:
+            self._quiescence_records, self._quiescence_resets = {}, self.resets
         model = self.model if self.config['method'] == 'auto' else None
         return quiescence_report(model, window, self.names, self.grid.dt, self.steps,
-                                 self.config, self.encounter_period, seed=self.grid.rows)
+                                 self.config, self.encounter_period, seed=self.grid.rows,
+                                 records=self._quiescence_records,
+                                 stamp=float(stamps[-1]) / NS if len(stamps) else None)
 
     def _follow_estimate(self):
         estimate = self.grid.estimator.period

@@ -380,13 +380,19 @@ def recalibrate(result, transform, confidence):
     Return ``result`` with ``p_complete`` mapped by ``transform``, the light derived again.
 
     ``transform`` is monotone (e.g. an :class:`OnlineRecalibration` at a time), so the
-    order of the starts is kept; ``p_within`` and ``p_window`` are not
-    changed (the map is fitted on the start-now event).
+    order of the starts is kept. ``p_within`` and ``p_window`` are not recalibrated (the map
+    is fitted on the start-now event), only raised where needed to stay coherent with the
+    new ``p_complete``: a lead is within the limits whenever a window holding it is, and a
+    window starts within the horizon whenever one start completes.
     """
     p_complete = np.asarray(transform(result.p_complete), dtype=float)
     if p_complete.shape != result.p_complete.shape:
         raise ValueError('transform must keep the shape of p_complete')
-    return dataclasses.replace(result, p_complete=p_complete,
+    p_within = result.p_within.copy()
+    for start, p in enumerate(p_complete):
+        p_within[start:start + result.n_op] = np.maximum(p_within[start:start + result.n_op], p)
+    return dataclasses.replace(result, p_complete=p_complete, p_within=p_within,
+                               p_window=max(result.p_window, float(p_complete.max())),
                                **_light(p_complete, result.dt, confidence))
 
 

@@ -419,3 +419,22 @@ def test_report_recalibrates_with_the_callers_records():
     report(forecaster, history, names, 0.25, 16, {**config, 'quiescence_t_op_s': 2.0}, 2.0,
            seed=3, records=records, stamp=end * 0.25)
     assert len(records) == 1 and record not in records.values()     # a new event
+
+
+def test_recalibration_keeps_the_probabilities_coherent():
+    """Raised completions raise the leads they hold and the window probability, no more."""
+    from ship_dmd_forecast.quiescence import recalibrate
+    rng = np.random.default_rng(8)
+    paths = rng.normal(0.0, math.radians(2.0), (400, 12, 3))
+    q = assess(paths, NAMES, DT, HISTORY, ROLL, t_op_s=1.5, confidence=0.8)       # 3 leads
+    lifted = recalibrate(q, lambda p: np.minimum(1.0, 2.0 * np.asarray(p)), 0.8)
+    np.testing.assert_allclose(lifted.p_complete, np.minimum(1.0, 2.0 * q.p_complete))
+    # by a direct loop: each lead at least every lifted window that holds it, else unchanged
+    for lead in range(q.p_within.size):
+        starts = range(max(0, lead - q.n_op + 1), min(lead + 1, q.p_complete.size))
+        holding = [lifted.p_complete[s] for s in starts]
+        assert lifted.p_within[lead] == max([q.p_within[lead]] + holding)
+    assert lifted.p_window == max(q.p_window, lifted.p_complete.max())
+    lowered = recalibrate(q, lambda p: 0.5 * np.asarray(p), 0.8)
+    np.testing.assert_array_equal(lowered.p_within, q.p_within)
+    assert lowered.p_window == q.p_window

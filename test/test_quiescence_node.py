@@ -15,7 +15,7 @@ pytestmark = pytest.mark.ros
 #: Keys of an assessment (docs/quiescence.md), and of an unavailable one.
 KEYS = ['state', 'reason', 't_op_s', 'confidence', 'limits', 'dt_s', 'horizon_s', 'paths',
         'p_window', 'expected_start_s', 'seconds_to_window', 'p_next_window', 'p_go_now',
-        'binding_limit', 'p_within', 'p_complete']
+        'binding_limit', 'p_within', 'p_complete', 'p_go_now_raw', 'recalibration_outcomes']
 UNAVAILABLE_KEYS = ['state', 'reason', 't_op_s', 'confidence', 'limits']
 LIMITS = ['roll dev 0.12 rad', 'heave dev 0.9 m']
 
@@ -77,6 +77,12 @@ def test_every_forecast_has_a_consistent_assessment(ros_context, synthetic_bag):
                   for msg, traj in zip(published, trajectories)]
         values = _values(published[-1])[1]
         assert values['limits'] == ';'.join(LIMITS) and values['paths'] == '100'
+        # the issues recalibrate against their own outcomes: each refit's is judged once
+        # T_op (1 s) has passed, so the record grows by one outcome a wave (2 s) from the
+        # second assessment on
+        outcomes = [int(_values(msg)[1]['recalibration_outcomes']) for msg in published]
+        assert outcomes == list(range(len(published))), outcomes
+        assert all(0.0 <= float(_values(msg)[1]['p_go_now_raw']) <= 1.0 for msg in published)
         assert float(values['t_op_s']) == 1.0
         assert set(states) <= {'go', 'amber', 'no-go'}
     finally:
