@@ -189,4 +189,7 @@ class SelectionWorker:
 
     def close(self):
         """Stop the worker (a running job finishes; pending work is dropped)."""
-        self._executor.shutdown(wait=False, cancel_futures=True)
+        # wait: the pool's management thread must be gone before the interpreter's exit hook
+        # wakes it, or CPython 3.12.1 can write to its closed wakeup pipe (EBADF traceback
+        # from a forecaster stopped by SIGINT)
+        self._executor.shutdown(wait=True, cancel_futures=True)
