@@ -20,7 +20,9 @@ Key decisions (each measured there):
   :data:`COMBINE_POOL_LEADS` leads so they are smooth in the lead (``#incumbent``).
 * Backtests strictly from the past, origins one wave apart; every training window's Gram
   matrix is a difference of prefix sums of one-wave segment Grams, and nested candidates
-  share one Cholesky factorisation (``#backtests``).
+  share one Cholesky factorisation (``#backtests``). A refit on the next wave's window
+  updates the last refit's Gram matrix by the rows that left and entered the training span
+  (``skill-v3.md#where-the-time-goes-on-a-long-history``).
 * Selection by the mean log loss with a margin of :data:`DEFAULT_MARGIN` Newey-West standard
   errors (Diebold & Mariano 1995), per wave and variable (``#selection``); origins weighted
   by recency, half-life :data:`SELECTION_HALF_LIFE`, so the 64-wave VAR wins again after a
@@ -44,6 +46,9 @@ POOL_LEADS = 4
 #: than half at fewer than 3 rows per regressor (e.g. Hastie, Tibshirani & Friedman 2009,
 #: sec. 7.3).
 OVERFIT_RATIO = 3.0
+#: Refits in a row whose Gram matrix is updated from the previous one before it is computed
+#: afresh, which bounds the rounding that the subtractions accumulate.
+MAX_GRAM_UPDATES = 8
 #: Fewest waves of training at the first backtest origin.
 MIN_TRAINING_WAVES = 2
 #: Default selection margin: another candidate replaces the incumbent (the combination)
@@ -179,6 +184,7 @@ class CandidateModels:
                         for c in self.candidates]
         self.hosts = [self._host(c) for c in range(len(self.candidates))]
         self.twins = [self._twin(c) for c in range(len(self.candidates))]
+        self._refit_grams = {}          # host: (x, Gram of its training rows, updates)
 
     def rows(self, x, c):
         """Lagged rows of candidate ``c``; row ``r`` has target ``x[history + 1 + r]``."""
@@ -285,13 +291,55 @@ class CandidateModels:
         out = {}
         n = x.shape[1]
         for host in sorted({self.hosts[c] for c in chosen}):
-            rows = self.rows(x, host)
-            if self.windows[host] is not None:
-                rows = rows[-self.windows[host]:]
             wanted = sorted(c for c in chosen if self.hosts[c] == host)
-            for c, solution in self.solve_hosted((rows.T @ rows)[None], n, wanted).items():
+            gram = self._training_gram(x, host)
+            for c, solution in self.solve_hosted(gram[None], n, wanted).items():
                 out[c] = solution[0]
         return out
+
+    def _training_span(self, length, host):
+        """Return the samples ``[k0, k1)`` of the training rows of ``host`` in ``length``."""
+        end = length - 1
+        window = self.windows[host]
+        return (self.history if window is None else max(self.history, end - window)), end
+
+    def _span_rows(self, x, host, first, stop):
+        """Return the rows of ``host`` of the samples ``first..stop-1`` of ``x``."""
+        top = int(self.lags[host][-1])
+        return lag_rows(x[first - top:stop + 1], self.lags[host])
+
+    def _training_gram(self, x, host):
+        """
+        Gram matrix of the training rows of ``host`` on ``x``.
+
+        Updated from the last refit's when ``x`` continues it (the rows that left the training
+        span subtracted, the new ones added), at most :data:`MAX_GRAM_UPDATES` times in a row;
+        computed afresh otherwise.
+        """
+        first, stop = self._training_span(x.shape[0], host)
+        cached = self._refit_grams.get(host)
+        shift = None if cached is None else window_shift(cached[0], x)
+        if shift is not None and cached[2] < MAX_GRAM_UPDATES:
+            old, gram, updates = cached
+            old_first, old_stop = self._training_span(old.shape[0], host)
+            # the spans in the old window's sample numbers: the new one starts ``shift`` later
+            leaving = (old_first, min(first + shift, old_stop))
+            entering = (max(old_stop, first + shift), stop + shift)
+            changed = (leaving[1] - leaving[0]) + (entering[1] - entering[0])
+            if first + shift <= old_stop and 2 * changed < stop - first:
+                gram = gram.copy()
+                if leaving[1] > leaving[0]:
+                    rows = self._span_rows(old, host, *leaving)
+                    gram -= rows.T @ rows
+                if entering[1] > entering[0]:
+                    rows = self._span_rows(x, host, entering[0] - shift, entering[1] - shift)
+                    gram += rows.T @ rows
+                self._refit_grams[host] = (x.copy(), gram, updates + 1)
+                return gram
+        rows = self._span_rows(x, host, first, stop)
+        gram = rows.T @ rows
+        self._refit_grams[host] = (x.copy(), gram, 0)
+        return gram
 
     def forecast(self, x, origins, coefficients, steps):
         """Forecast every candidate from every origin, (C, J, steps, n)."""
@@ -314,6 +362,22 @@ class CandidateModels:
         if count > len(rows):                                           # the combination
             rows.append(min(ratio[:combine]))
         return np.array(rows) < OVERFIT_RATIO
+
+
+def window_shift(old, new):
+    """
+    Return ``s`` such that ``new`` continues ``old`` by ``s`` samples, else None.
+
+    ``new[:len(old) - s]`` equals ``old[s:]`` exactly (the same grid rows, the newest ones
+    added at the end), with ``0 <= s < len(old)`` and ``len(new) >= len(old) - s``.
+    """
+    if new.shape[1:] != old.shape[1:] or new.shape[0] == 0:
+        return None
+    for shift in np.flatnonzero(np.all(old == new[0], axis=1)):
+        overlap = old.shape[0] - shift
+        if new.shape[0] >= overlap and np.array_equal(old[shift:], new[:overlap]):
+            return int(shift)
+    return None
 
 
 def backtest_origins(length, history, steps, samples_per_wave):

@@ -7,6 +7,7 @@ from scipy.signal import lfilter
 from ship_dmd_forecast import auto_selection
 from ship_dmd_forecast.auto import AutoForecaster
 from ship_dmd_forecast.auto_selection import DEFAULT_CANDIDATES, select_per_wave
+from ship_dmd_forecast.baselines import solve_lagged
 
 SPW = 32
 
@@ -97,3 +98,46 @@ def test_recent_candidate_shares_the_all_history_fit_on_short_histories():
             np.testing.assert_allclose(coefficients[recent][0], reference, rtol=1e-5,
                                        atol=1e-7)
             assert not np.allclose(coefficients[recent][0], coefficients[twin][0])
+
+
+def test_window_shift_finds_the_continuation():
+    old = np.arange(40.0).reshape(20, 2)
+    assert auto_selection.window_shift(old, old.copy()) == 0
+    assert auto_selection.window_shift(old, np.vstack([old[5:], [[99.0, 98.0]] * 5])) == 5
+    assert auto_selection.window_shift(old, np.vstack([old, old[:3] + 100])) == 0   # grows
+    changed = old[5:].copy()
+    changed[7, 1] += 1e-12                       # one value differs: not a continuation
+    assert auto_selection.window_shift(old, changed) is None
+    assert auto_selection.window_shift(old, old[5:10]) is None      # shorter than the overlap
+    assert auto_selection.window_shift(old, old[:, :1]) is None     # other variables
+
+
+def test_refit_gram_updates_match_least_squares_on_the_training_rows():
+    # each refit's coefficients against an independent fit: lag rows built here, solved by
+    # the penalised normal equations of the baselines, on a node-like sequence of windows
+    # (growing to 48 waves, sliding by a wave, a jump that is no continuation)
+    x_all = sea(130, 12.0, (0.6, 0.3), seed=5)
+    models = auto_selection.CandidateModels(DEFAULT_CANDIDATES, SPW)
+    chosen = list(range(len(DEFAULT_CANDIDATES)))
+    ends = list(range(20 * SPW, 48 * SPW, SPW)) + list(range(48 * SPW, 70 * SPW, SPW))
+    ends += [100 * SPW, 100 * SPW + 7, 101 * SPW + 7]
+    updated = 0
+    for end in ends:
+        x = x_all[max(0, end - 48 * SPW):end]
+        fitted = models.refit(x, chosen)
+        updated += sum(1 for cached in models._refit_grams.values() if cached[2] > 0)
+        for c in chosen:
+            lags = models.lags[c]
+            top = int(lags[-1])
+            samples = np.arange(models.history, x.shape[0] - 1)
+            if models.windows[c] is not None:
+                samples = samples[-models.windows[c]:]
+            rows = np.column_stack([np.ones(len(samples))] + [x[samples - lag] for lag in lags]
+                                   + [x[samples + 1]])
+            assert top <= models.history
+            expected = solve_lagged(rows.T @ rows, x.shape[1], models.candidates[c].ridge)
+            np.testing.assert_allclose(fitted[c], expected, rtol=1e-7,
+                                       atol=1e-9 * np.max(np.abs(expected)))
+    assert updated > 0                                    # the updates were exercised
+    assert max(cached[2] for cached in models._refit_grams.values()) \
+        <= auto_selection.MAX_GRAM_UPDATES
