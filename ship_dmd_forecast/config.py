@@ -113,11 +113,10 @@ class Parameter:
         if self.value_type is int:
             return f'integer in {self.low:g}..{self.high:g}'
         if self.value_type is float:
-            if self.open_low and self.open_high:
-                return f'in ({self.low:g}, {self.high:g})'
             if self.high is None:
                 return f'finite number {">" if self.open_low else ">="} {self.low:g}'
-            return f'in [{self.low:g}, {self.high:g}]'
+            return (f'in {"(" if self.open_low else "["}{self.low:g}, '
+                    f'{self.high:g}{")" if self.open_high else "]"}')
         if self.check == 'variables':
             return 'distinct names of the variable registry'
         if self.check == 'variable':
@@ -171,15 +170,11 @@ def _reason(parameter, value):
         return f'must be an integer in {parameter.low}..{parameter.high}, got {value}'
     if parameter.value_type is float:
         low, high = parameter.low, parameter.high
-        if high is not None and parameter.open_low and parameter.open_high:
-            if not (math.isfinite(value) and low < value < high):
-                return f'must be in ({low:g}, {high:g}), got {value}'
-        elif parameter.open_low and not (math.isfinite(value) and value > low):
-            return f'must be a finite number > {low:g}, got {value}'
-        elif not (math.isfinite(value) and value >= low):
-            return f'must be a finite number >= {low:g}, got {value}'
-        elif high is not None and not value <= high:
-            return f'must be {parameter.constraints}, got {value}'
+        above = value > low if parameter.open_low else value >= low
+        below = high is None or (value < high if parameter.open_high else value <= high)
+        if not (math.isfinite(value) and above and below):
+            article = 'a ' if high is None else ''
+            return f'must be {article}{parameter.constraints}, got {value}'
     if parameter.choices is not None and value not in parameter.choices:
         return f'must be one of {list(parameter.choices)}, got {value!r}'
     if parameter.check == 'variables':
@@ -218,10 +213,11 @@ PARAMETERS = (
        'auto: the full backtest (selection and interval calibration) runs every this many '
        'refits, off the refit path, and is used from the next refit on; every refit fits '
        'the chosen models on the new history', low=1, high=64),
-    _p('modes_cpu_share', float, 0.02, 'fraction of one core',
+    _p('modes_cpu_share', float, 0.01, 'fraction of one core',
        'auto: the modal table is recomputed after a full backtest only if its last '
        'computation took at most this share of the time since (the eigen-analysis of a '
-       'long-memory VAR costs about half a second for KCS)', low=0.0, high=1.0,
+       'long-memory VAR costs about half a second for KCS: a table about every minute)',
+       low=0.0, high=1.0,
        open_low=True),
     _p('interval_level', float, 0.9, '', 'coverage of ~/forecast/lower and ~/forecast/upper '
        '(auto)', low=0.0, high=1.0, open_low=True, open_high=True, restarts='model'),

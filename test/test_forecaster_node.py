@@ -549,6 +549,8 @@ def test_a_fit_failure_is_reported_not_published(ros_context, synthetic_bag):
     ('variables', ['roll', 'roll'], "duplicate variable(s) ['roll']"),
     ('te_variable', 'wave', "unknown variable 'wave'"),
     ('te_tolerance', 1.5, 'te_tolerance must be in (0, 1)'),
+    ('modes_cpu_share', 0.0, 'modes_cpu_share must be in (0, 1]'),
+    ('modes_cpu_share', 1.5, 'modes_cpu_share must be in (0, 1]'),
     ('max_gap_s', -0.1, 'max_gap_s must be a finite number >= 0'),
     ('odometry_topic', 'not a topic', 'invalid topic name'),
     ('input_qos', 'fast', "input_qos must be one of ['sensor_data', 'reliable'"),
