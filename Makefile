@@ -5,7 +5,7 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 ISOLATE := scripts/isolated.sh
 
-.PHONY: venv build browser demo test lint bags hydro figures bench bench-node bench-study bench-load bench-control clean
+.PHONY: venv build browser demo test screenshot lint bags hydro figures bench bench-node bench-study bench-load bench-control clean
 
 $(VENV)/.installed: requirements.txt requirements-dev.txt setup.py
 	test -x $(PY) || $(PYTHON_BASE) -m venv $(VENV)
@@ -37,6 +37,11 @@ browser:
 # ports behind; the suite uses UDPv4 on the loopback of its own network namespace instead.
 test: build browser
 	FASTDDS_BUILTIN_TRANSPORTS=UDPv4 $(ISOLATE) $(PY) -m pytest -q test
+
+# The README's screenshot of the bridge display, taken by the live browser test.
+screenshot: build browser
+	SHIP_DMD_README_SCREENSHOT=1 FASTDDS_BUILTIN_TRANSPORTS=UDPv4 $(ISOLATE) $(PY) -m pytest -q \
+	  test/test_bridge_display_browser.py -k live_replay
 
 lint: venv
 	$(PY) -m pytest -q test/test_flake8.py test/test_pep257.py test/test_copyright.py

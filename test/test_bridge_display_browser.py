@@ -6,10 +6,13 @@ The bridge display in a real browser: headless Chromium over the DevTools pipe.
 Chromium is Debian's ``chromium-headless-shell`` (``make test`` installs it before entering
 the network namespace, where apt cannot reach anything). The first tests serve a state made
 here (no ROS); the last runs replay -> forecaster -> bridge_display as processes, like
-``ros2 run``, and saves its screenshot as docs/bridge_display.png for the README.
+``ros2 run``; with ``SHIP_DMD_README_SCREENSHOT=1`` (``make screenshot``) it saves its
+screenshot as docs/bridge_display.png for the README, so that a plain test run leaves the
+checkout as it was.
 """
 import io
 import math
+import os
 from pathlib import Path
 import re
 import signal
@@ -239,5 +242,7 @@ def test_live_replay_changes_the_page_and_gives_the_readme_screenshot(chromium_p
             assert re.fullmatch(r'[0-9.]+\xa0s( \(estimate [0-9.]+\xa0s\))?',
                                 text(browser, '#health-te'))
             assert_local_only(browser, url)
-            assert_not_blank(browser.screenshot(SCREENSHOT))
+            shot = (SCREENSHOT if os.environ.get('SHIP_DMD_README_SCREENSHOT') == '1'
+                    else tmp_path / 'live.png')
+            assert_not_blank(browser.screenshot(shot))
         assert procs.stop('bridge_display', signal.SIGINT) == 0
