@@ -14,6 +14,16 @@ config, refit every wave on up to 64 waves), once with ``method: paper`` and onc
 Controllers in one run: none (passive), reactive (MPC, no preview), paper (MPC + the paper's
 ADMD forecast), auto (MPC + AutoForecaster), auto+band (its band hedges the preview), perfect
 (the true future as preview). Scored on the same window for all: from the first forecast on.
+On request (``--controllers ... limit limit+band limit-rows limit-rows+band``) also the
+record's linear limit (:mod:`ship_dmd_forecast.evaluation.limit`: one VAR fitted on the first
+half of the whole record, so NOT causal, a yardstick): ``limit`` forecasts from the bag's
+grid at every refit of the node's ``auto`` timeline, with the rows the node had (grid
+instant at or before its stamp); ``limit-rows`` re-issues it at every grid row (0.51 s);
+``+band`` blends either like ``auto+band`` with a climatological band (1.645 sd of the
+record's heave, roll and pitch), so the blend's weights come from its measured errors. It
+needs the window in the record's second half: ``--second-half`` (or ``--start-s``) starts
+the plant and the node's timelines at the record's midpoint (the node warms up afresh).
+``--preview-skill`` prints the point-motion preview's NRMSE per lead of every timeline.
 Limits: stroke = factor x sd(z); velocity 1.5 sd(dz/dt), acceleration 1.5 sd(d2z/dt2).
 Horizon, latency and the no-preview extrapolation's decay time (1 s) are full-scale times,
 Froude-scaled for kcs_basin.
@@ -21,7 +31,11 @@ Froude-scaled for kcs_basin.
 Usage::
 
     python bench/bench_control.py [--quick] [--bags 5415m_course_keeping ...]
+    python bench/bench_control.py --quick --second-half --strokes 1 --horizons 32
+        --controllers none reactive paper auto auto+band perfect limit limit+band
+        limit-rows limit-rows+band
 
+(one command line).
 ``--quick`` uses the first 900 s of each full-scale bag (the whole kcs_basin) and a horizon
 sweep of 4, 16, 64 s; the default the first 2400 s and 4, 8, 16, 32, 64 s (stroke 1 sd, no
 latency). The main grid is stroke 0.5, 1, 2 sd x latency 0, 0.3 s at a 32 s horizon (full
@@ -38,8 +52,10 @@ import sys
 import time
 
 import numpy as np
+from ship_dmd_forecast.bagio.metadata import read_run_metadata
 from ship_dmd_forecast.bagio.reader import read_bag
-from ship_dmd_forecast.control.closed_loop import point_forecast, simulate, value_captured
+from ship_dmd_forecast.control.closed_loop import (point_forecast, preview_at, simulate,
+                                                   value_captured)
 from ship_dmd_forecast.control.compensator import NO_PREVIEW_MODELS
 from ship_dmd_forecast.control.deck import point_vertical_motion
 from ship_dmd_forecast.engine import ForecastEngine
@@ -56,9 +72,18 @@ BAGS = {
     'kcs_basin': ('kcs.yaml', None, 85.2 ** -0.5, 'z'),
 }
 CONTROLLERS = ('none', 'reactive', 'paper', 'auto', 'auto+band', 'perfect')
+#: Run only on request: the record's linear limit (NOT causal), alone and blended, issued at
+#: the node's refits and at every grid row.
+OPTIONAL_CONTROLLERS = ('limit', 'limit+band', 'limit-rows', 'limit-rows+band')
 MODE = {'none': 'none', 'reactive': 'reactive', 'paper': 'forecast', 'auto': 'forecast',
-        'auto+band': 'band', 'perfect': 'perfect'}
-TIMELINE = {'paper': 'paper', 'auto': 'auto', 'auto+band': 'auto'}
+        'auto+band': 'band', 'perfect': 'perfect', 'limit': 'forecast', 'limit+band': 'band',
+        'limit-rows': 'forecast', 'limit-rows+band': 'band'}
+TIMELINE = {'paper': 'paper', 'auto': 'auto', 'auto+band': 'auto', 'limit': 'limit',
+            'limit+band': 'limit', 'limit-rows': 'limit-rows', 'limit-rows+band': 'limit-rows'}
+#: Half-width of a 90 % band of a normal variable [sd] (the limit's constant band).
+Z90 = 1.6448536269514722
+#: Leads of --preview-skill [s, full scale].
+SKILL_LEADS_S = (0.5, 1.0, 2.0, 4.0, 8.0, 16.0, 32.0)
 FULL_SCALE_DT = 0.1
 LATENCIES_S = (0.0, 0.3)
 STROKES_SD = (0.5, 1.0, 2.0)
@@ -81,9 +106,15 @@ def deck_motion(bag):
     return odometry.stamps_ns, z, point, data
 
 
-def timeline_of(bag, method, duration_s, cache):
-    """Return the node's forecasts of heave/roll/pitch over the first ``duration_s``, cached."""
+def timeline_of(bag, method, duration_s, cache, start_s=0.0):
+    """
+    Return the node's forecasts of heave/roll/pitch, cached.
+
+    The node is fed the bag's messages from ``start_s`` after the record's start for
+    ``duration_s`` [s].
+    """
     length = 'whole' if np.isinf(duration_s) else f'{int(duration_s)}s'
+    length += f'_from{int(start_s)}s' if start_s else ''
     path = cache / f'{Path(bag).name}_{method}_{length}.npz'
     if path.exists():
         with np.load(path) as saved:
@@ -100,8 +131,9 @@ def timeline_of(bag, method, duration_s, cache):
     start = min(int(data[k].stamps_ns[0]) for k in engine.kinds)
     for kind in engine.kinds:
         topic = data[kind]
-        keep = topic.stamps_ns < start + duration_s * NS
-        events += [(int(s), kind, i) for i, s in enumerate(topic.stamps_ns[keep])]
+        keep = ((topic.stamps_ns >= start + start_s * NS)
+                & (topic.stamps_ns < start + (start_s + duration_s) * NS))
+        events += [(int(topic.stamps_ns[i]), kind, int(i)) for i in np.flatnonzero(keep)]
     events.sort()
     out = {'stamp_ns': [], 'values': [], 'lower': [], 'upper': []}
 
@@ -127,11 +159,17 @@ def timeline_of(bag, method, duration_s, cache):
 
 
 def forecasts(saved, point, t0_ns, offset):
-    """Return the PointForecast list of a cached timeline on the control clock."""
+    """
+    Return the PointForecast list of a cached timeline on the control clock.
+
+    A timeline's first forecast sample lies ``dt`` after its stamp, or ``first_lead_s[k]``
+    after it where the timeline gives one (the limit's, on the bag's own grid).
+    """
     steps = saved['values'].shape[1]
-    leads = saved['dt'] * np.arange(1, steps + 1)
     result = []
     for k, stamp in enumerate(saved['stamp_ns']):
+        first = saved['first_lead_s'][k] if 'first_lead_s' in saved else saved['dt']
+        leads = first + saved['dt'] * np.arange(steps)
         lower, upper = saved['lower'][k], saved['upper'][k]
         band = {} if np.isnan(lower).any() else {'lower': lower, 'upper': upper}
         result.append(point_forecast((int(stamp) - t0_ns) / NS, leads, saved['values'][k],
@@ -139,11 +177,85 @@ def forecasts(saved, point, t0_ns, offset):
     return result
 
 
+def limit_origins(grid_time_s, stamps_s):
+    """
+    Return the limit's origin on the grid of every node stamp and its first lead.
+
+    Parameters
+    ----------
+    grid_time_s : ndarray, shape (K,)
+        The bag's grid instants [s], increasing.
+    stamps_s : ndarray, shape (B,)
+        The node's forecast stamps [s] (the instant of its newest grid row), same clock.
+
+    Returns
+    -------
+    origins : ndarray of int, shape (B,)
+        Index of the first grid row after each stamp: the limit forecasts from the rows at
+        or before the stamp, the ones the node had.
+    first_lead_s : ndarray, shape (B,)
+        Time from the stamp to that row [s], in (0, dt].
+
+    """
+    origins = np.searchsorted(grid_time_s, stamps_s, side='right')
+    return origins, grid_time_s[origins] - stamps_s
+
+
+def limit_timelines(bag, node):
+    """
+    Return the record's linear limit (NOT causal) as two timelines: limit and limit-rows.
+
+    One VAR fitted on the first half of the bag's whole grid
+    (:func:`ship_dmd_forecast.evaluation.limit.limit_forecasts`) forecasts heave, roll and
+    pitch as many steps as the node does: ``limit`` at the stamps of the node timeline
+    ``node`` (its refits), ``limit-rows`` at every grid row from the node's first stamp to one wave
+    past its last (the same model re-issued at each sample). The band is climatological,
+    1.645 sd of each variable over the record, so the ``+band`` controllers weight the limit
+    by its measured errors.
+
+    Raises
+    ------
+    ValueError
+        If a stamp lies in the record's first half (the fit saw it) or past its grid, or
+        the record is too short for a limit.
+
+    """
+    from ship_dmd_forecast.evaluation.cli import load_bag, read_config
+    from ship_dmd_forecast.evaluation.limit import fit_limit, limit_forecasts
+    spec = BAGS[Path(bag).name]
+    config = read_config(ROOT / 'config' / spec[0])
+    series = load_bag(bag, config)
+    spw = int(config['samples_per_wave'])
+    coefficients = fit_limit(series.values, spw)
+    columns = [list(series.names).index(v) for v in (spec[3], 'roll', 'pitch')]
+    half = Z90 * np.std(series.values[:, columns], axis=0)
+    node_s = node['stamp_ns'] / NS
+    if node_s[-1] >= series.time[-1]:
+        raise ValueError(f'{Path(bag).name}: a node stamp lies past the grid')
+    rows = (series.time >= node_s[0]) & (series.time < min(
+        node_s[-1] + series.encounter_period, series.time[-1]))
+    out = {}
+    for name, stamps_s in (('limit', node_s), ('limit-rows', series.time[rows])):
+        origins, first = limit_origins(series.time, stamps_s)
+        values = limit_forecasts(series.values, origins, node['values'].shape[1], spw,
+                                 coefficients)
+        if np.isnan(values).any():
+            raise ValueError(f'{Path(bag).name}: the limit needs the window in the second '
+                             f'half of the record (from {series.time[len(series.time) // 2]:.0f}'
+                             ' s on the bag clock) and a record long enough for its fit')
+        values = values[:, :, columns]
+        out[name] = {'stamp_ns': np.round(stamps_s * NS).astype(np.int64), 'values': values,
+                     'lower': values - half, 'upper': values + half,
+                     'dt': np.asarray(series.dt), 'first_lead_s': first}
+    out['limit']['stamp_ns'] = node['stamp_ns']
+    return out
+
+
 def run_cell(z, dt, settings, timelines, start, controllers=CONTROLLERS):
     """Run ``controllers`` on one cell; return {controller: metrics}."""
     cell = {}
     for name in controllers:
-        timeline = timelines.get(TIMELINE.get(name), ())
+        timeline = timelines[TIMELINE[name]] if name in TIMELINE else ()
         metrics = simulate(z, dt, settings, MODE[name], timeline, start=start)
         for series in ('commands', 'position', 'residual'):
             metrics.pop(series)
@@ -151,54 +263,105 @@ def run_cell(z, dt, settings, timelines, start, controllers=CONTROLLERS):
     return cell
 
 
+def cell_key(cell):
+    """Return a saved cell's key: (bag, window start [s], stroke, latency, horizon)."""
+    return (cell['bag'], cell.get('start_s', 0.0), cell['stroke_sd'], cell['latency_s'],
+            cell['horizon_s'])
+
+
 def merged(cells, no_preview=None):
     """
-    Merge the saved cells by (bag, stroke, latency, horizon), later runs winning.
+    Merge the saved cells by :func:`cell_key`, later runs winning.
 
     Only the cells run with the no-preview model ``no_preview`` (None: the default's) are
-    taken; cells saved without one were run with ``'hold'``.
+    taken; cells saved without one were run with ``'hold'``. A merged cell counts once it
+    has every controller of :data:`CONTROLLERS` (the optional ones may be there too).
     """
     no_preview = no_preview or NO_PREVIEW_MODELS[0]
     out = {}
     for cell in cells:
         if cell.get('no_preview', 'hold') != no_preview:
             continue
-        key = (cell['bag'], cell['stroke_sd'], cell['latency_s'], cell['horizon_s'])
+        key = cell_key(cell)
         if key in out:
             out[key]['controllers'].update(cell['controllers'])
         else:
             out[key] = cell
-    result = [c for c in out.values() if set(c['controllers']) == set(CONTROLLERS)]
+    result = [c for c in out.values() if set(CONTROLLERS) <= set(c['controllers'])]
     for cell in result:
         r = cell['controllers']
-        for name in CONTROLLERS:
+        for name in r:
             r[name]['value_captured'] = value_captured(
                 r[name]['cost'], r['reactive']['cost'], r['perfect']['cost'])
     return result
 
 
-def prepare(bag, duration_s, cache):
-    """Return the plant and forecasts of one bag (timelines computed once and cached)."""
+def prepare(bag, duration_s, cache, start_s=0.0, limit=False):
+    """
+    Return the plant and forecasts of one bag (timelines computed once and cached).
+
+    The window is ``duration_s`` from ``start_s`` after the record's start [s]; ``limit``
+    adds the record's linear limit (:func:`limit_timelines`).
+    """
     name = Path(bag).name
     scale = BAGS[name][2]
     stamps_ns, z_raw, point, _ = deck_motion(bag)
     dt = FULL_SCALE_DT * scale
-    t0_ns = int(stamps_ns[0])
+    t0_ns = int(stamps_ns[0]) + int(round(start_s * NS))
     end_s = min(duration_s, (stamps_ns[-1] - t0_ns) / NS)
     t = np.arange(0.0, end_s, dt)
     offset = float(np.mean(z_raw))
     z = np.interp(t, (stamps_ns - t0_ns) / NS, z_raw) - offset
-    timelines = {m: forecasts(timeline_of(bag, m, duration_s, cache), point, t0_ns, offset)
-                 for m in ('paper', 'auto')}
-    first = min(f[0].issue_time_s for f in timelines.values())
+    saved = {m: timeline_of(bag, m, duration_s, cache, start_s) for m in ('paper', 'auto')}
+    if limit:
+        saved.update(limit_timelines(bag, saved['auto']))
+    timelines = {m: forecasts(v, point, t0_ns, offset) for m, v in saved.items()}
+    first = min(timelines[m][0].issue_time_s for m in ('paper', 'auto'))
     start = int(np.ceil(first / dt)) + 1
     limits = {'velocity': 1.5 * float(np.std(np.gradient(z, dt))),
               'acceleration': 1.5 * float(np.std(np.gradient(np.gradient(z, dt), dt)))}
-    info = {'bag': name, 'point_m': point, 'sd_m': float(np.std(z)), 'dt_s': dt,
-            'scored_from_s': start * dt, 'scored_s': (t.size - start) * dt, **limits,
-            'forecasts': {m: len(v) for m, v in timelines.items()}}
+    info = {'bag': name, 'start_s': start_s, 'point_m': point, 'sd_m': float(np.std(z)),
+            'dt_s': dt, 'scored_from_s': start * dt, 'scored_s': (t.size - start) * dt,
+            **limits, 'forecasts': {m: len(v) for m, v in timelines.items()}}
     return {'z': z, 'dt': dt, 'scale': scale, 'start': start, 'limits': limits,
             'timelines': timelines, 'info': info}
+
+
+def preview_skill(plant, leads_s=SKILL_LEADS_S):
+    """
+    Return the NRMSE of the point-motion preview at ``leads_s`` (full scale [s]) per source.
+
+    At every control step of the scored window (latency 0) the newest forecast of each
+    timeline becomes a preview (:func:`preview_at`, anchored to the measurement) and is
+    scored against the plant; ``<name> raw`` is the same without the anchor, and
+    ``extrapolate`` the compensator's no-preview model (the measured velocity decaying over
+    :data:`EXTRAPOLATION_S`). NRMSE = RMS error / sd of the point motion.
+
+    Returns
+    -------
+    dict
+        ``source -> ndarray (len(leads_s),)``.
+
+    """
+    z, dt, scale = plant['z'], plant['dt'], plant['scale']
+    ahead = np.round(np.asarray(leads_s) * scale / dt).astype(int)
+    leads = ahead * dt
+    steps = np.arange(plant['start'], z.size - ahead[-1])
+    truth = z[steps[:, None] + ahead]
+    tau = EXTRAPOLATION_S * scale
+    rate = (z[steps] - z[steps - 1]) / dt
+    errors = {'extrapolate': z[steps, None] + rate[:, None] * tau * (
+        1.0 - np.exp(-leads / tau)) - truth}
+    for name, timeline in plant['timelines'].items():
+        issue = np.array([f.issue_time_s for f in timeline])
+        newest = np.searchsorted(issue, steps * dt, side='right') - 1
+        for label, anchor in ((name, 2.0), (f'{name} raw', 0.0)):     # as simulate
+            previews = np.array([
+                preview_at(timeline[n], k * dt, leads, z[k], k * dt, anchor)[0]
+                for k, n in zip(steps, newest) if n >= 0])
+            errors[label] = previews - truth[newest >= 0]
+    sd = float(np.std(z[plant['start']:]))
+    return {k: np.sqrt(np.mean(np.square(e), axis=0)) / sd for k, e in errors.items()}
 
 
 def cell_grid(bags, horizons_s, strokes_sd=STROKES_SD):
@@ -212,11 +375,11 @@ _PLANTS = {}
 
 
 def bench_cell(bag, stroke_sd, latency, horizon, duration_s, cache, no_preview,
-               controllers=CONTROLLERS):
+               controllers=CONTROLLERS, start_s=0.0):
     """Run one cell (every controller); the bag's plant is prepared once per process."""
-    key = (str(bag), duration_s)
+    key = (str(bag), duration_s, start_s, needs_limit(controllers))
     if key not in _PLANTS:
-        _PLANTS[key] = prepare(bag, duration_s, cache)
+        _PLANTS[key] = prepare(bag, duration_s, cache, start_s, needs_limit(controllers))
     plant = _PLANTS[key]
     dt, scale = plant['dt'], plant['scale']
     settings = dict(plant['limits'], stroke=stroke_sd * plant['info']['sd_m'],
@@ -228,33 +391,60 @@ def bench_cell(bag, stroke_sd, latency, horizon, duration_s, cache, no_preview,
     print(f'{Path(bag).name} stroke {stroke_sd} sd latency {latency} s horizon {horizon} s '
           f'({time.perf_counter() - begin:.0f} s): ' + ', '.join(
               f'{c} {r["rms_ratio"]:.3f}' for c, r in result.items()), flush=True)
-    return {'bag': Path(bag).name, 'stroke_sd': stroke_sd, 'latency_s': latency,
-            'horizon_s': horizon, 'no_preview': no_preview, 'controllers': result,
-            'info': plant['info']}
+    return {'bag': Path(bag).name, 'start_s': start_s, 'stroke_sd': stroke_sd,
+            'latency_s': latency, 'horizon_s': horizon, 'no_preview': no_preview,
+            'controllers': result, 'info': plant['info']}
+
+
+def record_half_s(bag):
+    """Return half a bag's duration [s] from its run metadata, rounded up to a second."""
+    return float(np.ceil(0.5 * read_run_metadata(Path(bag))['duration_s']))
+
+
+def needs_limit(controllers):
+    """Return whether ``controllers`` include one of the limit's."""
+    return any(c in OPTIONAL_CONTROLLERS for c in controllers)
 
 
 def table(cells):
     """Return the markdown tables of the cells: RMS, value captured, hits, step times; p99."""
-    order = sorted(cells, key=lambda c: (list(BAGS).index(c['bag']), c['horizon_s'],
-                                         c['latency_s'], c['stroke_sd']))
+    order = sorted(cells, key=lambda c: (list(BAGS).index(c['bag']), c.get('start_s', 0.0),
+                                         c['horizon_s'], c['latency_s'], c['stroke_sd']))
+    shown = CONTROLLERS + tuple(c for c in OPTIONAL_CONTROLLERS
+                                if all(c in cell['controllers'] for cell in cells))
+    valued = [c for c in shown if c not in ('none', 'reactive', 'perfect')]
     head = '| bag | stroke/sd | latency s | horizon s | '
-    rms = [head + ' | '.join(CONTROLLERS) + ' | value paper / auto / auto+band | limit hits'
-           ' | step p50 / p99 ms |', '|' + '---|' * (7 + len(CONTROLLERS))]
-    p99 = [head + ' | '.join(CONTROLLERS) + ' |', '|' + '---|' * (4 + len(CONTROLLERS))]
+    rms = [head + ' | '.join(shown) + f' | value {" / ".join(valued)} | limit hits'
+           ' | step p50 / p99 ms |', '|' + '---|' * (7 + len(shown))]
+    p99 = [head + ' | '.join(shown) + ' |', '|' + '---|' * (4 + len(shown))]
     for cell in order:
         r = cell['controllers']
-        key = (f'| {cell["bag"]} | {cell["stroke_sd"]} | {cell["latency_s"]} | '
+        start = f' from {cell["start_s"]:.0f} s' if cell.get('start_s') else ''
+        key = (f'| {cell["bag"]}{start} | {cell["stroke_sd"]} | {cell["latency_s"]} | '
                f'{cell["horizon_s"]} | ')
         hits = sum(m['limit_hits'] for m in r.values())
-        value = ' / '.join(f'{r[c]["value_captured"]:.2f}' for c in ('paper', 'auto',
-                                                                     'auto+band'))
-        rms.append(key + ' | '.join(f'{r[c]["rms_ratio"]:.3f}' for c in CONTROLLERS)
+        value = ' / '.join(f'{r[c]["value_captured"]:.2f}' for c in valued)
+        rms.append(key + ' | '.join(f'{r[c]["rms_ratio"]:.3f}' for c in shown)
                    + f' | {value} | {hits} | {1e3 * r["auto+band"]["step_p50_s"]:.2f} / '
                      f'{1e3 * r["auto+band"]["step_p99_s"]:.2f} |')
-        p99.append(key + ' | '.join(f'{r[c]["p99_ratio"]:.3f}' for c in CONTROLLERS) + ' |')
+        p99.append(key + ' | '.join(f'{r[c]["p99_ratio"]:.3f}' for c in shown) + ' |')
     return ('Residual RMS / uncompensated RMS; value captured; limit hits of all controllers; '
             'auto+band step time\n\n' + '\n'.join(rms)
             + '\n\nResidual p99 / uncompensated p99 (|z|)\n\n' + '\n'.join(p99))
+
+
+def skill_table(plants):
+    """Return the markdown table of :func:`preview_skill` for each prepared plant."""
+    lines = ['| bag | preview | ' + ' | '.join(f'{lead:g} s' for lead in SKILL_LEADS_S)
+             + ' |', '|' + '---|' * (2 + len(SKILL_LEADS_S))]
+    for plant in plants:
+        info = plant['info']
+        start = f' from {info["start_s"]:.0f} s' if info['start_s'] else ''
+        for source, nrmse in preview_skill(plant).items():
+            lines.append(f'| {info["bag"]}{start} | {source} | '
+                         + ' | '.join(f'{v:.3f}' for v in nrmse) + ' |')
+    return ('Point-motion preview NRMSE (RMS error / sd of the motion) per lead, every control '
+            'step of the scored window, latency 0\n\n' + '\n'.join(lines))
 
 
 def figure(cells, path):
@@ -302,7 +492,15 @@ def main():
     parser.add_argument('--no-preview', default='extrapolate', choices=NO_PREVIEW_MODELS,
                         help="the compensator's prediction without a preview")
     parser.add_argument('--controllers', nargs='+', default=list(CONTROLLERS),
-                        choices=CONTROLLERS, help='run only these (merged with saved cells)')
+                        choices=CONTROLLERS + OPTIONAL_CONTROLLERS,
+                        help='run only these (merged with saved cells); limit*: the linear '
+                        'limit, NOT causal, needs --second-half')
+    parser.add_argument('--start-s', type=float, default=0.0,
+                        help='window start after the record start [s, full-scale bags]: the '
+                        'plant and the node timelines begin there')
+    parser.add_argument('--second-half', action='store_true',
+                        help="start each full-scale bag's window at its record's midpoint "
+                        "(run metadata's duration_s / 2): the limit's held-out half")
     parser.add_argument('--strokes', nargs='+', type=float, default=list(STROKES_SD),
                         help='stroke / sd of the main grid')
     parser.add_argument('--horizons', nargs='+', type=float, default=None,
@@ -311,6 +509,8 @@ def main():
                         help='skip the cells saved with every controller')
     parser.add_argument('--step-time', action='store_true',
                         help='only time the MPC steps (wall and thread CPU) on the first bag')
+    parser.add_argument('--preview-skill', action='store_true',
+                        help='only print the preview NRMSE per lead of every timeline')
     parser.add_argument('--report', action='store_true',
                         help='only print the table and draw the figure of the saved cells')
     parser.add_argument('--out', type=Path, default=ROOT / 'results' / 'control')
@@ -328,20 +528,26 @@ def main():
                           for k, v in times.items()))
         return
     cells_path = args.out / 'cells.jsonl'
+    # kcs_basin (150 s) is used whole
+    lengths = {n: duration if BAGS[n][2] == 1.0 else np.inf for n in args.bags}
+    starts = {n: (record_half_s(args.bag_dir / n) if args.second_half else args.start_s)
+              if BAGS[n][2] == 1.0 else 0.0 for n in args.bags}
+    limit = needs_limit(args.controllers)
+    if args.preview_skill:
+        print(skill_table([prepare(args.bag_dir / n, lengths[n], args.out, starts[n], limit)
+                           for n in args.bags]))
+        return
     if not args.report:
-        # kcs_basin (150 s) is used whole
-        lengths = {n: duration if BAGS[n][2] == 1.0 else np.inf for n in args.bags}
         work = [(args.bag_dir / b, s, lat, h, lengths[b], args.out, args.no_preview,
-                 args.controllers)
+                 args.controllers, starts[b])
                 for b, s, lat, h in cell_grid(args.bags, horizons, args.strokes)]
         if args.skip_done:
-            done = {(c['bag'], c['stroke_sd'], c['latency_s'], c['horizon_s'])
-                    for c in merged(_saved(cells_path), args.no_preview)}
-            work = [w for w in work if (w[0].name, *w[1:4]) not in done]
+            done = {cell_key(c) for c in merged(_saved(cells_path), args.no_preview)}
+            work = [w for w in work if (w[0].name, w[8], *w[1:4]) not in done]
         context = multiprocessing.get_context('spawn')
         with context.Pool(args.jobs) as pool, cells_path.open('a') as sink:
             # timelines first, one bag per process, then the cells in priority order
-            pool.starmap(prepare, [(args.bag_dir / n, lengths[n], args.out)
+            pool.starmap(prepare, [(args.bag_dir / n, lengths[n], args.out, starts[n], limit)
                                    for n in args.bags])
             for cell in pool.imap_unordered(_bench_cell, work):
                 sink.write(json.dumps(cell, default=float) + '\n')
@@ -349,7 +555,7 @@ def main():
     cells = merged(_saved(cells_path), args.no_preview)
     stamp = time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())
     print(f'\n{stamp}, load {os.getloadavg()[0]:.1f}, command: {" ".join(sys.argv)}')
-    for info in {c['bag']: c['info'] for c in cells}.values():
+    for info in {cell_key(c)[:2]: c['info'] for c in cells}.values():
         print(json.dumps(info))
     print(table(cells))
     figure(cells, args.figure)
