@@ -74,12 +74,15 @@ BAGS = {
 CONTROLLERS = ('none', 'reactive', 'paper', 'auto', 'auto+band', 'perfect')
 #: Run only on request: the record's linear limit (NOT causal), alone and blended, issued at
 #: the node's refits and at every grid row.
-OPTIONAL_CONTROLLERS = ('limit', 'limit+band', 'limit-rows', 'limit-rows+band')
+OPTIONAL_CONTROLLERS = ('limit', 'limit+band', 'limit-rows', 'limit-rows+band',
+                        'auto-refits', 'auto-refits+band')
 MODE = {'none': 'none', 'reactive': 'reactive', 'paper': 'forecast', 'auto': 'forecast',
         'auto+band': 'band', 'perfect': 'perfect', 'limit': 'forecast', 'limit+band': 'band',
-        'limit-rows': 'forecast', 'limit-rows+band': 'band'}
+        'limit-rows': 'forecast', 'limit-rows+band': 'band', 'auto-refits': 'forecast',
+        'auto-refits+band': 'band'}
 TIMELINE = {'paper': 'paper', 'auto': 'auto', 'auto+band': 'auto', 'limit': 'limit',
-            'limit+band': 'limit', 'limit-rows': 'limit-rows', 'limit-rows+band': 'limit-rows'}
+            'limit+band': 'limit', 'limit-rows': 'limit-rows', 'limit-rows+band': 'limit-rows',
+            'auto-refits': 'auto-refits', 'auto-refits+band': 'auto-refits'}
 #: Half-width of a 90 % band of a normal variable [sd] (the limit's constant band).
 Z90 = 1.6448536269514722
 #: Leads of --preview-skill [s, full scale].
@@ -106,24 +109,29 @@ def deck_motion(bag):
     return odometry.stamps_ns, z, point, data
 
 
-def timeline_of(bag, method, duration_s, cache, start_s=0.0):
+def timeline_of(bag, method, duration_s, cache, start_s=0.0, reissue_rows=None):
     """
     Return the node's forecasts of heave/roll/pitch, cached.
 
     The node is fed the bag's messages from ``start_s`` after the record's start for
-    ``duration_s`` [s].
+    ``duration_s`` [s], with the case's configuration (``reissue_rows`` overrides its own).
     """
     length = 'whole' if np.isinf(duration_s) else f'{int(duration_s)}s'
     length += f'_from{int(start_s)}s' if start_s else ''
-    path = cache / f'{Path(bag).name}_{method}_{length}.npz'
-    if path.exists():
-        with np.load(path) as saved:
-            return {k: saved[k] for k in saved.files}
     spec = BAGS[Path(bag).name]
     config = yaml.safe_load((ROOT / 'config' / spec[0]).read_text())['forecaster'][
         'ros__parameters']
     config = dict(config, method=method)
+    if reissue_rows is not None:
+        config['reissue_rows'] = reissue_rows
     engine = ForecastEngine(config)
+    # the cache is by the issue rate too: forecasts between refits change the timeline
+    path = cache / (f'{Path(bag).name}_{method}_reissue{engine.config["reissue_rows"]}_'
+                    f'{length}.npz')
+    if path.exists():
+        engine.close()
+        with np.load(path) as saved:
+            return {k: saved[k] for k in saved.files}
     names = list(engine.names)
     columns = [names.index(v) for v in (spec[3], 'roll', 'pitch')]
     data = read_bag(bag, required=tuple(engine.kinds))
@@ -135,10 +143,11 @@ def timeline_of(bag, method, duration_s, cache, start_s=0.0):
                 & (topic.stamps_ns < start + (start_s + duration_s) * NS))
         events += [(int(topic.stamps_ns[i]), kind, int(i)) for i in np.flatnonzero(keep)]
     events.sort()
-    out = {'stamp_ns': [], 'values': [], 'lower': [], 'upper': []}
+    out = {'stamp_ns': [], 'values': [], 'lower': [], 'upper': [], 'reissued': []}
 
     def collect(result):
         out['stamp_ns'].append(result.stamp_ns)
+        out['reissued'].append(result.reissued)
         out['values'].append(result.values[:, columns])
         for side in ('lower', 'upper'):
             band = getattr(result, side)
@@ -229,7 +238,8 @@ def limit_timelines(bag, node):
     coefficients = fit_limit(series.values, spw)
     columns = [list(series.names).index(v) for v in (spec[3], 'roll', 'pitch')]
     half = Z90 * np.std(series.values[:, columns], axis=0)
-    node_s = node['stamp_ns'] / NS
+    refits = ~node['reissued'] if 'reissued' in node else slice(None)
+    node_s = node['stamp_ns'][refits] / NS
     if node_s[-1] >= series.time[-1]:
         raise ValueError(f'{Path(bag).name}: a node stamp lies past the grid')
     rows = (series.time >= node_s[0]) & (series.time < min(
@@ -296,12 +306,12 @@ def merged(cells, no_preview=None):
     return result
 
 
-def prepare(bag, duration_s, cache, start_s=0.0, limit=False):
+def prepare(bag, duration_s, cache, start_s=0.0, optional=()):
     """
     Return the plant and forecasts of one bag (timelines computed once and cached).
 
-    The window is ``duration_s`` from ``start_s`` after the record's start [s]; ``limit``
-    adds the record's linear limit (:func:`limit_timelines`).
+    The window is ``duration_s`` from ``start_s`` after the record's start [s]; the
+    ``optional`` timelines (:func:`optional_timelines`) are added.
     """
     name = Path(bag).name
     scale = BAGS[name][2]
@@ -313,8 +323,10 @@ def prepare(bag, duration_s, cache, start_s=0.0, limit=False):
     offset = float(np.mean(z_raw))
     z = np.interp(t, (stamps_ns - t0_ns) / NS, z_raw) - offset
     saved = {m: timeline_of(bag, m, duration_s, cache, start_s) for m in ('paper', 'auto')}
-    if limit:
+    if 'limit' in optional:
         saved.update(limit_timelines(bag, saved['auto']))
+    if 'auto-refits' in optional:     # the node's auto without forecasts between refits
+        saved['auto-refits'] = timeline_of(bag, 'auto', duration_s, cache, start_s, 0)
     timelines = {m: forecasts(v, point, t0_ns, offset) for m, v in saved.items()}
     first = min(timelines[m][0].issue_time_s for m in ('paper', 'auto'))
     start = int(np.ceil(first / dt)) + 1
@@ -377,9 +389,9 @@ _PLANTS = {}
 def bench_cell(bag, stroke_sd, latency, horizon, duration_s, cache, no_preview,
                controllers=CONTROLLERS, start_s=0.0):
     """Run one cell (every controller); the bag's plant is prepared once per process."""
-    key = (str(bag), duration_s, start_s, needs_limit(controllers))
+    key = (str(bag), duration_s, start_s, optional_timelines(controllers))
     if key not in _PLANTS:
-        _PLANTS[key] = prepare(bag, duration_s, cache, start_s, needs_limit(controllers))
+        _PLANTS[key] = prepare(bag, duration_s, cache, start_s, key[-1])
     plant = _PLANTS[key]
     dt, scale = plant['dt'], plant['scale']
     settings = dict(plant['limits'], stroke=stroke_sd * plant['info']['sd_m'],
@@ -401,9 +413,10 @@ def record_half_s(bag):
     return float(np.ceil(0.5 * read_run_metadata(Path(bag))['duration_s']))
 
 
-def needs_limit(controllers):
-    """Return whether ``controllers`` include one of the limit's."""
-    return any(c in OPTIONAL_CONTROLLERS for c in controllers)
+def optional_timelines(controllers):
+    """Return the optional timelines ``controllers`` need: ``'limit'``, ``'auto-refits'``."""
+    needed = {TIMELINE[c] for c in controllers if c in OPTIONAL_CONTROLLERS}
+    return tuple(sorted({'limit' if name.startswith('limit') else name for name in needed}))
 
 
 def table(cells):
@@ -532,9 +545,9 @@ def main():
     lengths = {n: duration if BAGS[n][2] == 1.0 else np.inf for n in args.bags}
     starts = {n: (record_half_s(args.bag_dir / n) if args.second_half else args.start_s)
               if BAGS[n][2] == 1.0 else 0.0 for n in args.bags}
-    limit = needs_limit(args.controllers)
+    optional = optional_timelines(args.controllers)
     if args.preview_skill:
-        print(skill_table([prepare(args.bag_dir / n, lengths[n], args.out, starts[n], limit)
+        print(skill_table([prepare(args.bag_dir / n, lengths[n], args.out, starts[n], optional)
                            for n in args.bags]))
         return
     if not args.report:
@@ -547,7 +560,7 @@ def main():
         context = multiprocessing.get_context('spawn')
         with context.Pool(args.jobs) as pool, cells_path.open('a') as sink:
             # timelines first, one bag per process, then the cells in priority order
-            pool.starmap(prepare, [(args.bag_dir / n, lengths[n], args.out, starts[n], limit)
+            pool.starmap(prepare, [(args.bag_dir / n, lengths[n], args.out, starts[n], optional)
                                    for n in args.bags])
             for cell in pool.imap_unordered(_bench_cell, work):
                 sink.write(json.dumps(cell, default=float) + '\n')

@@ -23,6 +23,9 @@ forecaster:
     encounter_period: 1.32
     te_variable: 'pitch'
     refit_every: 1
+    # forecasts only at refits here (the 10 % CPU budget, docs/benchmarks.md); a controller
+    # that wants a preview from the last observation sets e.g. 8 (every 0.33 s)
+    reissue_rows: 0
     stabilize: true
     # odometry 100 Hz, propeller 50 Hz: five grid steps (dt = 0.041 s) of silence reset
     max_gap_s: 0.2

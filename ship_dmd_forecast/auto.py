@@ -247,7 +247,7 @@ class AutoForecaster:
         length, n = x.shape
         spw, steps = self.samples_per_wave, self.steps
         origins = backtest_origins(length, self.history, steps, spw)
-        coefficients = self._models.fit(x, origins)
+        coefficients = self._models.fit(x, origins)     # forgets the refits' Grams
         forecasts = self._models.forecast(x, origins, coefficients, steps)
         # Backtests: origins[1:], truth x[o + h - 1] for lead h where it exists.
         index = origins[1:, None] + np.arange(steps)
@@ -391,28 +391,65 @@ class AutoForecaster:
             Before a :meth:`fit`, on a different number of variables, or as :meth:`fit`.
 
         """
+        x = self._continuing(snapshots, dt)
+        coefficients = list(self._state['coefficients'])
+        for c, solution in self._models.refit(x, self._used()).items():
+            coefficients[c] = solution
+        return self._issue(x, dt, coefficients)
+
+    def reissue(self, snapshots, dt):
+        """
+        Forecast from new snapshots with the models of the last fit or refit, unchanged.
+
+        What :meth:`refit` does but the least squares: the chosen models' coefficients,
+        their damping, the selection, the calibration and the band's climatological cap
+        stay; the forecasts start from the newest snapshots, and the naive and
+        climatological forecasts are those of the new history. Meant for a node that issues
+        the forecast at every new sample between refits, so that a controller's preview
+        starts from the last observation. Parameters, return value and errors as
+        :meth:`refit`.
+        """
+        x = self._continuing(snapshots, dt)
+        return self._issue(x, dt, list(self._state['coefficients']), self.growth)
+
+    def _continuing(self, snapshots, dt):
+        """Validate snapshots that continue the fitted variables."""
         state = self._fitted()
         x = self._validated(snapshots, dt)
-        self._climate_cache = {}
         n = x.shape[1]
         if n != state['x'].shape[1]:
-            raise ValueError(f'refit got {n} variables, the last fit had '
+            raise ValueError(f'got {n} variables, the last fit had '
                              f'{state["x"].shape[1]}')
+        return x
+
+    def _issue(self, x, dt, coefficients, growth=None):
+        """
+        Forecast from the end of ``x`` with the chosen models' ``coefficients``.
+
+        With the models' ``growth`` (C,) of an earlier issue, their damping and the band's
+        climatological cap are kept; else both are those of ``x``.
+        """
+        kept = growth is not None
+        n = x.shape[1]
         count = len(self.candidates)
         final = np.zeros((count + bool(self.combine), self.steps, n))
-        coefficients = list(state['coefficients'])
         chosen = self._used()
-        for c, solution in self._models.refit(x, chosen).items():
-            coefficients[c] = solution
+        for c in chosen:
             top = int(self._lags[c][-1])
-            final[c] = recursive_forecast(x[None, -top - 1:], solution[None], self._lags[c],
-                                          self.steps)[0]
+            final[c] = recursive_forecast(x[None, -top - 1:], coefficients[c][None],
+                                          self._lags[c], self.steps)[0]
         anchor = np.where(self.naive_last, x[-1], x.mean(axis=0))
-        growth, damped_final = self._damp(
-            x, np.array([x.shape[0]]), [coefficients[c][None] for c in range(count)],
-            final[:count, None], anchor[None], chosen)
-        self.growth = growth[:, 0]
-        final[:count] = damped_final[:, 0]
+        if not kept:
+            self._climate_cache = {}
+            growth, damped_final = self._damp(
+                x, np.array([x.shape[0]]), [coefficients[c][None] for c in range(count)],
+                final[:count, None], anchor[None], chosen)
+            self.growth = growth[:, 0]
+            final[:count] = damped_final[:, 0]
+        else:
+            for c in chosen:
+                final[c] = damped(final[c][None], anchor[None], growth[c][None],
+                                  self.naive_last)[0]
         if self.combine:
             final[count] = self._combination(final[:, None])[0]
         models = (anchor + self._alpha * (final - anchor))[:, None]
@@ -420,7 +457,8 @@ class AutoForecaster:
         composed, climate = self._compose(x, last, models)
         self.dt = float(dt)
         self._state = {'forecast': self._finish(x, last, composed, climate)[0],
-                       'climate': climate[0], 'coefficients': coefficients, 'x': x}
+                       'climate': climate[0], 'coefficients': coefficients,
+                       'x': self._state['x'] if kept else x}
         self.choice = tuple(self._describe(wave) for wave in range(self.now))
         return self
 
@@ -571,7 +609,9 @@ class AutoForecaster:
         steps = self._check(steps)
         level = self.level if level is None else self._check_level(level)
         centre, half = self._band(steps, level)
-        return centre - half, centre + half
+        forecast = self._fitted()['forecast'][:steps]
+        # a centre clipped to forecast +- half may miss the forecast by an ulp: hold it
+        return np.minimum(centre - half, forecast), np.maximum(centre + half, forecast)
 
     def _band(self, steps, level):
         """Return the centre and half-width of the band, (steps, n) each."""

@@ -262,6 +262,7 @@ class CandidateModels:
 
         """
         n = x.shape[1]
+        self._refit_grams = {}      # the refits after a fit start afresh, as in a new model
         counts = origins - 1 - self.history            # one-step pairs known at each origin
         out = [None] * len(self.candidates)
         shared = self._shared(len(origins))

@@ -246,6 +246,11 @@ PARAMETERS = (
        restarts='grid'),
     _p('refit_every', int, 1, 'encounter waves', 'refit period', low=1, high=64,
        restarts='model'),
+    _p('reissue_rows', int, 1, 'grid rows',
+       'auto: between refits the forecast is issued again every this many grid rows, from '
+       "the newest row with the last refit's models (no least squares; no calm-window "
+       "report), so that a controller's preview starts from the last observation; 0: only "
+       'at refits', low=0, high=256),
     _p('stabilize', bool, True, '', 'set positive growth rates to zero (paper)',
        restarts='model'),
     _p('grid_sampling', str, 'mean', '',

@@ -80,12 +80,17 @@ class ForecastResult:
     lower, upper : ndarray, shape (steps, n), or None
         Prediction interval at ``interval_level`` (``auto`` only; None when the backtests
         are too few for the level).
+    reissued : bool
+        True for a forecast issued again between refits (``reissue_rows``), with the last
+        refit's models.
 
     """
 
-    __slots__ = ('stamp_ns', 'first_stamp_ns', 'dt', 'values', 'fit_s', 'lower', 'upper')
+    __slots__ = ('stamp_ns', 'first_stamp_ns', 'dt', 'values', 'fit_s', 'lower', 'upper',
+                 'reissued')
 
-    def __init__(self, stamp_ns, first_stamp_ns, dt, values, fit_s, lower=None, upper=None):
+    def __init__(self, stamp_ns, first_stamp_ns, dt, values, fit_s, lower=None, upper=None,
+                 reissued=False):
         """Hold one refit's results."""
         self.stamp_ns = stamp_ns
         self.first_stamp_ns = first_stamp_ns
@@ -94,6 +99,7 @@ class ForecastResult:
         self.fit_s = fit_s
         self.lower = lower
         self.upper = upper
+        self.reissued = reissued
 
 
 class ForecastEngine:
@@ -129,6 +135,7 @@ class ForecastEngine:
         self.internal_errors = 0
         self.last_error = None
         self.published = 0
+        self.reissued = 0                 # forecasts issued again between refits
         self._start = time.monotonic()
         self._inputs = InputLog(self._start)
         self._latency = LatencyLog()
@@ -220,6 +227,7 @@ class ForecastEngine:
         self._generation += 1
         self._last_fit_row = None
         self._last_fit_segment = None
+        self._last_issue_row = None
 
     def _make_model(self):
         c = self.config
@@ -344,9 +352,15 @@ class ForecastEngine:
                 continue
             if (self._last_fit_segment == grid.segment
                     and index - self._last_fit_row < period):
+                if self._reissuing() and index - self._last_issue_row \
+                        >= self.config['reissue_rows']:
+                    self._last_issue_row = index
+                    result = self._reissue()
+                    if result is not None and on_forecast is not None:
+                        on_forecast(result)
                 continue
             self._last_fit_segment = grid.segment
-            self._last_fit_row = index
+            self._last_fit_row = self._last_issue_row = index
             collecting = gc.isenabled()
             gc.disable()            # a full collection is deferred past the publication
             try:
@@ -380,7 +394,10 @@ class ForecastEngine:
             return None
         ahead = max(0, self._minimum_rows - grid.ring.count - 1)
         if self._last_fit_segment == grid.segment:
-            ahead = max(ahead, self._last_fit_row + self.refit_period - grid.rows)
+            upcoming = self._last_fit_row + self.refit_period
+            if self._reissuing():
+                upcoming = min(upcoming, self._last_issue_row + self.config['reissue_rows'])
+            ahead = max(ahead, upcoming - grid.rows)
         return start + int((ahead - 1) * grid.dt * NS)
 
     def wait_for_selection(self, timeout_s=None):
@@ -544,6 +561,42 @@ class ForecastEngine:
             self.fit_failures += 1
             self.last_error = f'fit failed: {error}'
             return None
+        result = self._result(stamps, values, lower, upper, start)
+        if result is None:
+            return None
+        self.last_error, self._selection_error = self._selection_error, None
+        self._history_rows = window.shape[0]
+        training = window[-self.config['samples_per_wave'] * self.config['niw']:] \
+            if self.config['method'] == 'paper' else window
+        self.skill.add(self.grid.rows, values, self.grid.segment, baseline=training.mean(axis=0),
+                       lower=result.lower, upper=result.upper)
+        self.published += 1
+        return result
+
+    def _reissuing(self):
+        """Return whether forecasts are issued again between refits now."""
+        return (self.config['reissue_rows'] > 0 and self.config['method'] == 'auto'
+                and self._selected_on == self.grid.segment and self._last_issue_row is not None)
+
+    def _reissue(self):
+        """Issue the forecast again from the newest row with the last refit's models."""
+        stamps, window = self.grid.ring.window()
+        start = time.perf_counter()
+        try:
+            self.model.reissue(window, self.grid.dt)
+            values = self.model.forecast(self.steps)
+            lower, upper = self.model.interval(self.steps)
+        except (ValueError, np.linalg.LinAlgError) as error:
+            self.fit_failures += 1
+            self.last_error = f'reissue failed: {error}'
+            return None
+        result = self._result(stamps, values, lower, upper, start, reissued=True)
+        if result is not None:
+            self.reissued += 1
+        return result
+
+    def _result(self, stamps, values, lower, upper, start, reissued=False):
+        """Return the ForecastResult of a finite forecast (None: counted, not published)."""
         fit_s = time.perf_counter() - start
         if not np.all(np.isfinite(values)):
             self.nonfinite_forecasts += 1
@@ -553,16 +606,9 @@ class ForecastEngine:
                                       and np.all(np.isfinite(upper))):
             # too few backtests for the level: the forecast goes out, the band does not
             lower = upper = None
-        self.last_error, self._selection_error = self._selection_error, None
-        self._history_rows = window.shape[0]
-        training = window[-self.config['samples_per_wave'] * self.config['niw']:] \
-            if self.config['method'] == 'paper' else window
-        self.skill.add(self.grid.rows, values, self.grid.segment, baseline=training.mean(axis=0),
-                       lower=lower, upper=upper)
-        self.published += 1
         return ForecastResult(int(stamps[-1]), int(stamps[0]), self.grid.dt,
                               np.ascontiguousarray(values, dtype=float), fit_s,
-                              lower=lower, upper=upper)
+                              lower=lower, upper=upper, reissued=reissued)
 
     @property
     def choice(self):
@@ -623,6 +669,7 @@ class ForecastEngine:
             ('selection_workers_started', str(self.workers_started)),
             ('nonfinite_forecasts', str(self.nonfinite_forecasts)),
             ('internal_errors', str(self.internal_errors)),
+            ('forecasts_reissued', str(self.reissued)),
         ]
         values = counter_values(self.published, self.latency_summary(), self.grid,
                                 self.encounter_period, failures, self.skill)

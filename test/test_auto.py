@@ -183,6 +183,54 @@ def test_refit_keeps_the_calibration_and_matches_fit(monkeypatch):
         AutoForecaster(samples_per_wave=SPW, now=2).refit(x, DT)
 
 
+def ar2_predictor(last, previous, steps, a1=1.6, a2=-0.8):
+    """Return the optimal h-step predictor of the AR(2) from its last two samples."""
+    state, out = np.array([last, previous]), []
+    for _ in range(steps):
+        state = np.array([a1 * state[0] + a2 * state[1], state[0]])
+        out.append(state[0])
+    return np.array(out)
+
+
+def test_reissue_forecasts_from_the_newest_samples_with_the_kept_models():
+    x = ar2(6000, seed=22, channels=1)
+    model = AutoForecaster(samples_per_wave=SPW, now=1).fit(x[:5000], DT)
+    y = model.forecast(SPW)
+    lo, hi = model.interval(SPW)
+    coefficients = [c.copy() for c in model._state['coefficients']]
+    # on the fitted snapshots a reissue is the fit's forecast and band
+    model.reissue(x[:5000], DT)
+    np.testing.assert_array_equal(model.forecast(SPW), y)
+    np.testing.assert_array_equal(model.interval(SPW)[1], hi)
+    sigma_h = np.sqrt(np.cumsum(psi_weights(SPW) ** 2))
+    for k in range(1, SPW):
+        model.reissue(x[k:5000 + k], DT)
+        # no least squares: the same coefficients; the forecast starts from the newest two
+        # samples: near the AR(2)'s optimal predictor (closed form; a fit on 5000 samples
+        # is within 0.12 sigma of it here) and within 0.02 sigma of a fresh fit there
+        for kept, before in zip(model._state['coefficients'], coefficients):
+            np.testing.assert_array_equal(kept, before)
+        reissued = model.forecast(SPW)[:, 0]
+        optimal = ar2_predictor(x[4999 + k, 0], x[4998 + k, 0], SPW)
+        np.testing.assert_allclose(reissued, optimal, atol=0.15 * sigma_h[-1])
+        fresh = AutoForecaster(samples_per_wave=SPW, now=1).fit(x[k:5000 + k], DT)
+        np.testing.assert_allclose(reissued, fresh.forecast(SPW)[:, 0], atol=0.02 * sigma_h[-1])
+        new_lo, new_hi = model.interval(SPW)
+        assert np.all(np.isfinite(new_lo)) and np.all(new_lo <= new_hi)
+    # a refit after reissues is the refit without them
+    model.refit(x[SPW:5000 + SPW], DT)
+    direct = AutoForecaster(samples_per_wave=SPW, now=1).fit(x[:5000], DT).refit(
+        x[SPW:5000 + SPW], DT)
+    np.testing.assert_allclose(model.forecast(SPW), direct.forecast(SPW), rtol=1e-9,
+                               atol=1e-9)
+    np.testing.assert_allclose(model.interval(SPW)[0], direct.interval(SPW)[0], rtol=1e-9,
+                               atol=1e-9)
+    with pytest.raises(ValueError, match='variables'):
+        model.reissue(np.hstack([x[:5000], x[:5000]]), DT)
+    with pytest.raises(ValueError, match='fit'):
+        AutoForecaster(samples_per_wave=SPW, now=1).reissue(x, DT)
+
+
 @pytest.mark.parametrize('now', [1, 2, 4])
 def test_every_history_length_from_the_minimum_fits(now):
     """Short histories, where a windowed candidate trains on all it knows, fit and forecast."""

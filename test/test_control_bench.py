@@ -78,3 +78,10 @@ def test_preview_skill_matches_the_phasor_closed_form(bench):
     g = tau * (1.0 - np.exp(-lead / tau)) / dt
     phasor = 1.0 + g * (1.0 - np.exp(-1j * omega * dt)) - np.exp(1j * omega * lead)
     np.testing.assert_allclose(skill['extrapolate'], np.abs(phasor), rtol=5e-3)
+
+
+def test_optional_controllers_name_the_timelines_they_need(bench):
+    assert bench.optional_timelines(bench.CONTROLLERS) == ()
+    assert bench.optional_timelines(('auto', 'limit-rows+band', 'limit')) == ('limit',)
+    assert bench.optional_timelines(('auto-refits+band', 'limit+band')) == \
+        ('auto-refits', 'limit')

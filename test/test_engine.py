@@ -47,6 +47,17 @@ def feed(engine, items, results=None):
                     on_forecast=None if results is None else results.append)
 
 
+def feed_queued(engine, items, results):
+    """Push as the node does: queue while below the refit bound, at most 64 messages."""
+    queue, bound = [], None
+    for item in items:
+        queue.append(item)
+        if len(queue) >= 64 or bound is None or item[1] >= bound:
+            feed(engine, queue, results)
+            queue, bound = [], engine.refit_bound_ns()
+    feed(engine, queue, results)
+
+
 def make(**config):
     """Return a paper-mode engine for the synthetic record (T_e 2 s unless estimated)."""
     base = {'method': 'paper', 'variables': VARIABLES, 'niw': 2, 'nde': 0, 'nts': 2, 'now': 1,
@@ -276,20 +287,43 @@ def test_messages_below_the_refit_bound_never_refit_and_queueing_changes_nothing
                 assert stamp >= bound
                 checked += 1
     assert checked >= 10 and below > 0.8 * len(items)
-    # the node's protocol: queue while below the bound, at most 64 messages
-    queued, queue, results_queued = make(grid_sampling=sampling), [], []
-    bound = None
-    for item in items:
-        queue.append(item)
-        if len(queue) >= 64 or bound is None or item[1] >= bound:
-            feed(queued, queue, results_queued)
-            queue, bound = [], queued.refit_bound_ns()
-    feed(queued, queue, results_queued)
+    queued, results_queued = make(grid_sampling=sampling), []
+    feed_queued(queued, items, results_queued)
     assert [r.stamp_ns for r in results_queued] == [r.stamp_ns for r in results]
     for a, b in zip(results_queued, results):
         assert np.array_equal(a.values, b.values)
     assert queued.grid.rejected == one_by_one.grid.rejected
     assert queued.resets == one_by_one.resets == 1
+
+
+def test_auto_reissues_between_refits_from_the_newest_row():
+    """``reissue_rows``: forecasts from the newest rows between refits; refits unchanged."""
+    items = messages(0.0, 60.0, 2.0)
+    plain = make(method='auto', history_waves=16, now=1, reissue_rows=0)
+    every = make(method='auto', history_waves=16, now=1, reissue_rows=4)
+    at_refits, issued = [], []
+    feed(plain, items, at_refits)
+    feed(every, items, issued)
+    refits = [r for r in issued if not r.reissued]
+    reissued = [r for r in issued if r.reissued]
+    assert len(refits) == len(at_refits) >= 5 and len(reissued) >= 7 * (len(refits) - 1)
+    for a, b in zip(refits, at_refits):
+        assert a.stamp_ns == b.stamp_ns
+        assert np.array_equal(a.values, b.values) and np.array_equal(a.upper, b.upper)
+    # every 4 grid rows (the refit period, 32 rows, is 8 of them), each a new forecast
+    rows = np.diff([r.stamp_ns for r in issued]) / (issued[0].dt * NS)
+    np.testing.assert_allclose(rows, 4.0, atol=1e-6)
+    for r in reissued:
+        assert np.all(np.isfinite(r.values)) and r.lower is not None
+        assert np.all(r.lower <= r.values) and np.all(r.values <= r.upper)
+    assert not any(np.array_equal(a.values, b.values) for a, b in zip(issued, issued[1:]))
+    report, plain_report = values(every.status()), values(plain.status())
+    assert report['forecasts_reissued'] == str(len(reissued))
+    assert report['skill_nrmse_now_1'] == plain_report['skill_nrmse_now_1']   # refits only
+    # the node's queue (messages below refit_bound_ns) changes nothing with reissues either
+    results = []
+    feed_queued(make(method='auto', history_waves=16, now=1, reissue_rows=4), items, results)
+    assert [r.stamp_ns for r in results] == [r.stamp_ns for r in issued]
 
 
 def worker_processes():

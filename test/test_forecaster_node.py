@@ -140,6 +140,26 @@ class Recorder:
         self.messages.append(deserialize_message(serialize_message(msg), type(msg)))
 
 
+def refit_trajectories(trajectories, period_rows=32):
+    """
+    Return the trajectories of refits among those published (``auto`` re-issues between).
+
+    A segment's first forecast is a refit (the grid restarts when the stamps jump back), and
+    so is every one ``period_rows`` grid rows after it.
+    """
+    out, start, last = [], None, None
+    for traj in trajectories:
+        stamp = traj.header.stamp.sec * NS + traj.header.stamp.nanosec
+        step = traj.points[0].time_from_start
+        dt_ns = step.sec * NS + step.nanosec
+        if start is None or stamp <= last:
+            start = stamp
+        if round((stamp - start) / dt_ns) % period_rows == 0:
+            out.append(traj)
+        last = stamp
+    return out
+
+
 def make_node(background_selection=False, **params):
     """
     Create a ForecasterNode with parameter overrides and recording publishers.
@@ -322,17 +342,25 @@ def test_auto_method_equals_the_offline_auto_forecaster(ros_context, synthetic_b
         index = {int(s): i for i, s in enumerate(series.stamps_ns)}
         capacity = node.engine.window_length
         trajectories = node.pub_trajectory.messages
-        assert len(trajectories) >= 5 and len(lower.messages) == len(trajectories)
+        refits = refit_trajectories(trajectories)
+        assert len(refits) >= 5 and len(lower.messages) == len(trajectories)
+        # between refits the forecast goes out at every grid row (reissue_rows 1)
+        assert len(trajectories) >= 31 * len(refits)
         model = AutoForecaster(samples_per_wave=32, now=2, level=0.9)
-        for k, (traj, low, high) in enumerate(zip(trajectories, lower.messages, upper.messages)):
+        k = -1
+        for traj, low, high in zip(trajectories, lower.messages, upper.messages):
             last = index[traj.header.stamp.sec * NS + traj.header.stamp.nanosec]
             window = series.values[max(0, last + 1 - capacity):last + 1]
-            # every third refit uses a full backtest run on the window of the refit before
-            # (one wave earlier) and refits its chosen models; the others only refit
-            if k % 3 == 0:
-                model.fit(series.values[max(0, last + 1 - 32 - capacity):last + 1 - 32],
-                          2.0 / 32)
-            model.refit(window, 2.0 / 32)
+            if any(traj is refit for refit in refits):
+                k += 1
+                # every third refit uses a full backtest run on the window of the refit
+                # before (one wave earlier) and refits its chosen models; others only refit
+                if k % 3 == 0:
+                    model.fit(series.values[max(0, last + 1 - 32 - capacity):last + 1 - 32],
+                              2.0 / 32)
+                model.refit(window, 2.0 / 32)
+            else:           # re-issued from the newest row with the refit's models
+                model.reissue(window, 2.0 / 32)
             expected_lo, expected_hi = model.interval(64)
             np.testing.assert_allclose([p.positions for p in traj.points], model.forecast(64),
                                        rtol=0, atol=1e-9)
@@ -364,13 +392,14 @@ def test_auto_method_with_background_selection(ros_context, synthetic_bag, backg
             # the count of forecasts independent of the host's load
             assert node.engine.wait_for_selection(timeout_s=120)
         trajectories = node.pub_trajectory.messages
-        assert len(trajectories) >= 5 and len(upper.messages) == len(trajectories)
+        assert len(refit_trajectories(trajectories)) >= 5
+        assert len(upper.messages) == len(trajectories)
         for traj, low, high in zip(trajectories, lower.messages, upper.messages):
             mid = np.array([p.positions for p in traj.points])
             assert np.all(np.isfinite(mid))
             assert np.all(np.array([p.positions for p in low.points]) <= mid)
             assert np.all(mid <= np.array([p.positions for p in high.points]))
-        assert len(node.pub_modes.messages) == len(trajectories)
+        assert len(node.pub_modes.messages) == len(refit_trajectories(trajectories))
         _, values = diagnostics_values(node)
         assert values['fit_failures'] == '0' and values['modes_age_s'] != 'n/a'
     finally:

@@ -8,7 +8,7 @@ import pytest
 from rclpy.parameter import Parameter
 # the fixtures ros_context and synthetic_bag are the node tests' (arguments below shadow them)
 from test_forecaster_node import (bag_messages, feed, make_node, Recorder,  # noqa: F401
-                                  ros_context, synthetic_bag)
+                                  refit_trajectories, ros_context, synthetic_bag)
 
 pytestmark = pytest.mark.ros
 
@@ -70,9 +70,11 @@ def test_every_forecast_has_a_consistent_assessment(ros_context, synthetic_bag):
     node = _auto_node()
     try:
         feed(node, bag_messages(synthetic_bag))
-        trajectories = node.pub_trajectory.messages
+        # one assessment a refit; none for the forecasts re-issued between refits
+        trajectories = refit_trajectories(node.pub_trajectory.messages)
         published = node.pub_quiescence.messages
         assert len(trajectories) >= 5 and len(published) == len(trajectories)
+        assert len(node.pub_trajectory.messages) > 2 * len(trajectories)
         states = [_check_consistent(msg, traj)['state']
                   for msg, traj in zip(published, trajectories)]
         values = _values(published[-1])[1]
@@ -110,7 +112,8 @@ def test_parameters_change_at_run_time(ros_context, synthetic_bag):  # noqa: F81
         feed(node, messages[half:])
         assert len(node.pub_quiescence.messages) > count
         last = node.pub_quiescence.messages[-1]
-        values = _check_consistent(last, node.pub_trajectory.messages[-1])
+        refits = refit_trajectories(node.pub_trajectory.messages)
+        values = _check_consistent(last, refits[-1])
         assert values['limits'] == 'roll abs 20 deg'
         assert (float(values['t_op_s']), float(values['confidence'])) == (2.0, 0.6)
         assert values['state'] == 'go'         # roll 0.2 rad at most: 20 deg always holds

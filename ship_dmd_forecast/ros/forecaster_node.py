@@ -29,7 +29,9 @@ queued and offered with the next ones (at :data:`INPUT_BATCH` messages, a messag
 complete the refit, a diagnostics report, a parameter change or deactivation): the same
 results as one push per message, for less CPU (docs/decisions/node-input-queue.md).
 
-Published at every refit (reliable QoS by default):
+Published at every refit (reliable QoS by default); ``~/forecast``, its trajectory and its
+band also every ``reissue_rows`` grid rows between refits (``method: auto``: the forecast
+issued again from the newest row with the refit's models):
 
 - ``~/forecast`` std_msgs/Float64MultiArray, ``steps x variables`` row-major, layout dims
   ``step`` (size ``now * samples_per_wave``) and ``variable`` (size n), SI units.
@@ -299,6 +301,8 @@ class ForecasterNode(ContractLifecycleNode):
 
     def _on_forecast(self, result):
         self.publish_forecast(result)
+        if result.reissued:         # the refit's latency and calm-window report stand
+            return
         self.engine.record_latency(time.monotonic() - self._received, result.fit_s)
         self.pub_period.publish(Float64(data=float(
             result.dt * self.engine.config['samples_per_wave'])))
