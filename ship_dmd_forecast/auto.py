@@ -23,8 +23,9 @@ public names are importable from here too. Every decision below is recorded with
 measurement and command in ``docs/decisions/auto.md``:
 
 * Candidates: the study's VAR baseline (lags 0..32 step 2, all the past), a longer memory
-  (lags 0..48), the paper's ADMD(8, 2, 2) in delay form and the study's VAR on the last 64
-  waves (the shorter history, which wins after a change of sea or course); the naive
+  (lags 0..48), the paper's ADMD(8, 2, 2) in delay form, the study's VAR on the last 64
+  waves (the shorter history, which wins after a change of sea or course) and the study's
+  memory at half its lag resolution (lags 0..32 step 4, well-posed on short histories); the naive
   forecast (window mean, or last value of a drifting variable) is always one
   (``#candidates``, ``#naive-forecast``, ``skill-v3.md#recency``).
 * The incumbent is the inverse-MSE combination of the two VARs (Bates & Granger 1969),
@@ -34,7 +35,8 @@ measurement and command in ``docs/decisions/auto.md``:
 * Another candidate replaces the incumbent per wave and variable only if its mean log loss,
   origins weighted with a 16-wave half-life (``skill-v3.md#recency``), is lower by 3
   Newey-West standard errors (``#selection``); an ill-posed fit must also beat
-  the naive forecast in plain mean square error (``#ill-posed-fits``).
+  the naive forecast in plain mean square error, else the well-posed row of the lowest mean
+  loss that does is used (``#ill-posed-fits``).
 * Growing fits are damped to a free-response growth of 2 over the horizon; selection reads
   the undamped backtests, calibration the damped ones (``#bounded-forecasts``).
 * Shrinkage toward the naive forecast is optional and off (``#shrinkage``).

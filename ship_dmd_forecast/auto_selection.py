@@ -26,7 +26,9 @@ Key decisions (each measured there):
   by recency, half-life :data:`SELECTION_HALF_LIFE`, so the 64-wave VAR wins again after a
   change of sea state or course (``skill-v3.md#recency``).
 * Ill-posed fits (fewer than :data:`OVERFIT_RATIO` rows per regressor) must also beat the
-  naive forecast in plain mean square error (``#ill-posed-fits``).
+  naive forecast in plain mean square error, else the well-posed row of the lowest mean loss
+  that does is used: on short histories :data:`SHORT_HISTORY_CANDIDATE`, the study's memory
+  with half its regressors, or the naive forecast (``#ill-posed-fits``).
 """
 from dataclasses import dataclass
 import math
@@ -102,6 +104,12 @@ class Candidate:
 #: after a change of sea state or course (``docs/decisions/skill-v3.md#recency``). On 64 waves
 #: or fewer it is the all-history VAR, and shares its fit and forecast.
 RECENT_CANDIDATE = Candidate(nts=16, lag_stride=2, training_waves=64)
+#: The study's one wave of memory at half its lag resolution (lags 0, 4, ..., 32 in 32nds of
+#: a wave): about half the regressors, so its fit is well-posed (at least
+#: :data:`OVERFIT_RATIO` rows per regressor) from 9.4 waves of KCS's 11 variables on, where
+#: the study's VAR needs 17.7 and the longer memory 26; the well-posed model a short history
+#: falls back on when the incumbent runs away (``docs/decisions/auto.md#ill-posed-fits``).
+SHORT_HISTORY_CANDIDATE = Candidate(nts=8, lag_stride=4)
 #: The default candidate set (``docs/decisions/auto.md#candidates``); the combination of the
 #: first two is the incumbent of the selection, and the naive forecast is always added.
 DEFAULT_CANDIDATES = (
@@ -109,6 +117,7 @@ DEFAULT_CANDIDATES = (
     Candidate(nts=24, lag_stride=2),
     Candidate(nts=3, lag_stride=1, training_waves=8),
     RECENT_CANDIDATE,
+    SHORT_HISTORY_CANDIDATE,
 )
 #: A candidate set for long histories (``docs/decisions/skill-v3.md#candidates``), used with
 #: ``combine=LONG_HISTORY_COMBINE``: the incumbent combines lags to 1.5 and 2 waves on all
@@ -344,7 +353,9 @@ def select_per_wave(errors, origins, length, samples_per_wave, now, naive, incum
     margin : float
         Newey-West standard errors by which another row must beat the incumbent.
     ill_posed : ndarray of bool, shape (M,)
-        Rows that must also beat the naive forecast in plain mean square error.
+        Rows that must also beat the naive forecast in plain mean square error; where the
+        chosen one does not, the well-posed row of the lowest mean loss among those that
+        do is chosen instead (the naive row must be well-posed).
     half_life : float, optional
         Waves over which an origin's weight in the mean losses halves (newest: 1; default
         :data:`SELECTION_HALF_LIFE`); the standard error is the Newey-West one scaled to the
@@ -387,10 +398,15 @@ def select_per_wave(errors, origins, length, samples_per_wave, now, naive, incum
         chosen = np.argmin(np.where(better, mean, np.inf), axis=0)
         # an ill-posed model (fewer than OVERFIT_RATIO training rows per regressor) must
         # also beat the naive forecast in plain mean square error: the log loss discounts
-        # the runaway origins that such a fit makes common
+        # the runaway origins that such a fit makes common. Where it does not, the fits
+        # at these origins run away: of the well-posed rows that beat the naive forecast in
+        # plain mean square error too (the naive forecast among them) the one of the lowest
+        # mean loss is used
         plain = np.einsum('mjn,j->mn', per_origin, weight)
         runaway = (plain[chosen, np.arange(n)] > plain[naive]) & ill_posed[chosen]
-        selected[wave] = np.where(runaway, naive, chosen)
+        eligible = ~ill_posed[:, None] & (plain <= plain[naive])
+        fallback = np.argmin(np.where(eligible, mean, np.inf), axis=0)
+        selected[wave] = np.where(runaway, fallback, chosen)
         backtest_error[:, wave] = np.exp(mean)
         standard_error[:, wave] = error
     return selected, backtest_error, standard_error

@@ -233,7 +233,7 @@ def test_combination_weights_are_convex_and_smooth_in_the_lead():
     np.testing.assert_allclose(model.forecast(2 * SPW)[used], combined[used], rtol=1e-9,
                                atol=1e-9)
     with pytest.raises(ValueError, match='combine'):
-        AutoForecaster(combine=5)
+        AutoForecaster(combine=len(auto.DEFAULT_CANDIDATES) + 1)
 
 
 def test_short_history_is_never_worse_than_the_window_mean():
