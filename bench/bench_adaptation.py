@@ -53,8 +53,10 @@ def models(options):
     from ship_dmd_forecast import auto_selection
     from ship_dmd_forecast.auto import AutoForecaster
     # 'before': the default set without the 64-wave VAR (the set before issue 24's change)
-    before = tuple(c for c in auto_selection.DEFAULT_CANDIDATES
-                   if c != getattr(auto_selection, 'RECENT_CANDIDATE', None))
+    # and without the short-history memory added after it
+    later = [getattr(auto_selection, name, None)
+             for name in ('RECENT_CANDIDATE', 'SHORT_HISTORY_CANDIDATE')]
+    before = tuple(c for c in auto_selection.DEFAULT_CANDIDATES if c not in later)
     sets = {'default': {}, 'before': {'candidates': before},
             'long': {'candidates': auto_selection.LONG_HISTORY_CANDIDATES,
                      'combine': auto_selection.LONG_HISTORY_COMBINE}}
