@@ -40,7 +40,11 @@ measurement and command in ``docs/decisions/auto.md``:
 * Shrinkage toward the naive forecast is optional and off (``#shrinkage``).
 * Intervals: normalised split conformal on late backtest origins, leave-one-origin-out
   scores, recency weights with an 8-wave half-life, the new forecast one effective score of
-  a quarter wave of leads (``#intervals``, ``#recency-weights``, ``#effective-scores``).
+  a quarter wave of leads (``#intervals``, ``#recency-weights``, ``#effective-scores``);
+  in the first horizon wave the band scales with the local amplitude at the origin (the
+  standard deviation of the last 2 waves relative to the calibration origins'), to a power
+  chosen per variable by the backtests' interval score, and follows it on every refit
+  (``#local-amplitude``).
 * Refit keeps the selection and calibration and costs a few VAR fits (``#refit``); held-out
   skill against the VAR baseline is in ``#held-out-check``.
 * Fit for a controller from the minimum history on (:mod:`ship_dmd_forecast.auto_climatology`,
@@ -59,7 +63,9 @@ import numpy as np
 from .admd import ModalTable
 from .auto_calibration import (CALIBRATION_FRACTION, calibration_origins,
                                conformal_calibration, conformal_factor,
-                               EFFECTIVE_SCORE_LEADS, newey_west_variance, RECENCY_HALF_LIFE)
+                               EFFECTIVE_SCORE_LEADS, local_amplitude, local_calibration,
+                               local_ratio, LOCAL_WAVES, newey_west_variance,
+                               RECENCY_HALF_LIFE)
 from .auto_climatology import (BLEND_LEADS, CLIMATE_STARTS_PER_WAVE, CLIMATE_WAVES,
                                climatological_centre, climatological_forecast,
                                climatological_half_width, largest_step, MAX_STEP_RATIO,
@@ -150,6 +156,10 @@ class AutoForecaster:
         the calibration origins, NaN where the truth lies beyond the history.
     error_origins : ndarray of int, shape (J,)
         After :meth:`fit`: those origins (samples known to the model), descending.
+    local_exponent : ndarray, shape (now, n)
+        After :meth:`fit`: per horizon wave and variable, the power of the local amplitude
+        ratio (:func:`ship_dmd_forecast.auto_calibration.local_ratio`) that scales the band
+        (0: the band does not follow the local amplitude; always so after the first wave).
 
     """
 
@@ -182,6 +192,9 @@ class AutoForecaster:
         self.history = self._models.history
         self.steps = self.now * self.samples_per_wave
         self._climate_window = CLIMATE_WAVES * self.samples_per_wave
+        # the new forecast is one effective score: a quarter wave of leads
+        # (docs/decisions/auto.md#effective-scores)
+        self._block = EFFECTIVE_SCORE_LEADS * self.samples_per_wave / 32
         # the naive forecast is len(candidates), the combination (if any) the one after
         self._incumbent = len(self.candidates) + 1 if self.combine else 0
         self.weights = None
@@ -196,6 +209,9 @@ class AutoForecaster:
         self.growth = None
         self.error_paths = None
         self.error_origins = None
+        self.local_exponent = None
+        self._local_reference = None
+        self._path_scale = None
         self._alpha = None
         self._lead_weights = None
         self._climate_weight = None
@@ -301,15 +317,22 @@ class AutoForecaster:
                                                BLEND_LEADS * spw // 32)
         final = self._finish(x, used, composed, climate)
         residuals = valid * (observed - final[1:])                             # (J', H, n)
-        self._scale, self._scores, self._cumulative = conformal_calibration(
-            residuals, valid, used[1:], spw, self.now)
+        # the band follows the local amplitude (docs/decisions/auto.md#local-amplitude)
+        amplitude = local_amplitude(x, used, LOCAL_WAVES * spw)
+        self._local_reference = np.sqrt(np.mean(amplitude[1:] ** 2, axis=0))
+        ratio = local_ratio(amplitude, self._local_reference)
+        (self.local_exponent, self._scale, self._scores,
+         self._cumulative) = local_calibration(residuals, valid, used[1:], ratio[1:], spw,
+                                               self.now, self.level, self._block,
+                                               self._climate_band(x, self.level))
+        self._path_scale = ratio[1:, None] ** np.repeat(self.local_exponent, spw, axis=0)
         self.error_paths = np.where(valid, residuals, np.nan)
         self.error_origins = used[1:].copy()
         self.dt = float(dt)
         self.origins = origins[::-1].copy()
         self._state = {'forecast': final[0], 'climate': climate[0],
                        'coefficients': [coefficient[0] for coefficient in coefficients],
-                       'x': x}
+                       'x': x, 'local': self._local(x)}
         self.choice = tuple(self._describe(wave) for wave in range(self.now))
         return self
 
@@ -420,9 +443,16 @@ class AutoForecaster:
         composed, climate = self._compose(x, last, models)
         self.dt = float(dt)
         self._state = {'forecast': self._finish(x, last, composed, climate)[0],
-                       'climate': climate[0], 'coefficients': coefficients, 'x': x}
+                       'climate': climate[0], 'coefficients': coefficients, 'x': x,
+                       'local': self._local(x)}
         self.choice = tuple(self._describe(wave) for wave in range(self.now))
         return self
+
+    def _local(self, x):
+        """Return the band's local-amplitude factor (steps, n) at the end of history ``x``."""
+        window = LOCAL_WAVES * self.samples_per_wave
+        ratio = local_ratio(local_amplitude(x, [x.shape[0]], window), self._local_reference)[0]
+        return ratio ** np.repeat(self.local_exponent, self.samples_per_wave, axis=0)
 
     def _used(self):
         """Return the candidates the chosen forecaster uses, ascending."""
@@ -587,13 +617,11 @@ class AutoForecaster:
         And where the cap binds (the band is the climatological one), (steps, n) of bool.
         """
         band = self._climate_band(self._fitted()['x'], level)[:steps]   # first: fitted?
-        # the new forecast is one effective score: a quarter wave of leads
-        # (docs/decisions/auto.md#effective-scores)
-        factor = conformal_factor(self._scores, self._cumulative, level,
-                                  EFFECTIVE_SCORE_LEADS * self.samples_per_wave / 32)
+        factor = conformal_factor(self._scores, self._cumulative, level, self._block)
         factor = np.repeat(factor, self.samples_per_wave, axis=0)[:steps]
+        scale = self._scale[:steps] * self._fitted()['local'][:steps]
         with np.errstate(invalid='ignore'):          # inf * 0 (a constant channel): inf
-            half = np.where(np.isinf(factor), np.inf, factor * self._scale[:steps])
+            half = np.where(np.isinf(factor), np.inf, factor * scale)
         return np.minimum(half, band), half >= band
 
     def climatological(self, steps, level=None):
@@ -668,7 +696,9 @@ class AutoForecaster:
         if np.count_nonzero(complete) >= MIN_ERROR_PATHS:
             origins = self.error_origins[complete]
             age = (origins.max() - origins) / self.samples_per_wave
-            return self.error_paths[complete, :steps], 0.5 ** (age / RECENCY_HALF_LIFE)
+            # divided by their origins' local scale, as the band is multiplied by it
+            return (self.error_paths[complete, :steps] / self._path_scale[complete, :steps],
+                    0.5 ** (age / RECENCY_HALF_LIFE))
         # too few: the errors of the climatological forecast over the history itself
         x = self._fitted()['x']
         stride = max(1, self.samples_per_wave // 4)

@@ -21,6 +21,10 @@ Key decisions (each measured there):
 * The finite-sample rank counts the new forecast as one effective score, a quarter wave of
   leads (:data:`EFFECTIVE_SCORE_LEADS`), not one lead (``#effective-scores``).
 * Block-out scales (h-block) were tried and not used (``#block-out-scales``).
+* The band scales with the local amplitude at the origin, the root mean square deviation of
+  the last :data:`LOCAL_WAVES` waves from their mean relative to its mean square over the
+  calibration origins, raised per variable to the exponent of :data:`LOCAL_EXPONENTS` with
+  the lowest backtest interval score, in the first horizon wave (``#local-amplitude``).
 """
 import numpy as np
 
@@ -35,6 +39,15 @@ RECENCY_HALF_LIFE = 8.0
 #: the finite-sample rank of the intervals (errors of a wave-like signal decorrelate within
 #: about a quarter period).
 EFFECTIVE_SCORE_LEADS = 8
+#: Waves before an origin whose deviation from their own mean is its local amplitude.
+LOCAL_WAVES = 2
+#: Exponents of the local amplitude ratio that scale the band, chosen per horizon wave and
+#: variable by the backtests (0: the band does not follow the local amplitude).
+LOCAL_EXPONENTS = (0.0, 0.25, 0.5, 0.75, 1.0)
+#: Horizon waves whose band follows the local amplitude: from the second wave on the band is
+#: mostly capped at the climatological one, so a local scale could only narrow it in a calm
+#: spell, not widen it in a rough one (measured: coverage lost at NOW 2-4).
+LOCAL_HORIZON_WAVES = 1
 
 
 def newey_west_variance(differences, bandwidth):
@@ -88,6 +101,24 @@ def recency_weights(valid, origins, samples_per_wave):
     return np.where(valid, 0.5 ** (age / RECENCY_HALF_LIFE), 0.0)       # (J, H, 1)
 
 
+def _scales(residuals, valid, origins, samples_per_wave):
+    """
+    Recency weights (J, H, 1), the weighted RMS scale (H, n) and each origin's leave-out one.
+
+    The residuals are zero where not valid; the last, (J, H, n), is the scale of the other
+    origins, as a new residual is normalised by a scale that does not contain it
+    (docs/decisions/auto.md#intervals).
+    """
+    tiny = np.finfo(float).tiny
+    # the error scale drifts with the sea (docs/decisions/auto.md#recency-weights)
+    weight = recency_weights(valid, origins, samples_per_wave)
+    mass = np.sum(weight, axis=0)                                        # (H, 1)
+    total = np.sum(weight * residuals ** 2, axis=0)                      # (H, n)
+    others = np.sqrt(np.maximum(total - weight * residuals ** 2, 0.0)
+                     / np.maximum(mass - weight, tiny))
+    return weight, np.sqrt(total / np.maximum(mass, tiny)), others
+
+
 def conformal_calibration(residuals, valid, origins, samples_per_wave, now):
     """
     Per-lead scales and sorted, weighted conformal scores per horizon wave.
@@ -114,17 +145,8 @@ def conformal_calibration(residuals, valid, origins, samples_per_wave, now):
 
     """
     spw = samples_per_wave
-    tiny = np.finfo(float).tiny
-    # the error scale drifts with the sea (docs/decisions/auto.md#recency-weights)
-    weight = recency_weights(valid, origins, spw)
     residuals = np.where(valid, residuals, 0.0)
-    mass = np.sum(weight, axis=0)                                        # (H, 1)
-    total = np.sum(weight * residuals ** 2, axis=0)                      # (H, n)
-    scale = np.sqrt(total / np.maximum(mass, tiny))
-    # each origin's score is normalised by the scale of the other origins, as a new
-    # residual is by a scale that does not contain it (docs/decisions/auto.md#intervals)
-    others = np.sqrt(np.maximum(total - weight * residuals ** 2, 0.0)
-                     / np.maximum(mass - weight, tiny))
+    weight, scale, others = _scales(residuals, valid, origins, spw)
     scores = np.where(valid, np.abs(residuals) / np.where(others > 0, others, 1.0), np.inf)
     shape = (scores.shape[0], now, spw, -1)
     pooled = scores.reshape(shape).transpose(1, 3, 0, 2)
@@ -134,6 +156,81 @@ def conformal_calibration(residuals, valid, origins, samples_per_wave, now):
     return (scale, np.take_along_axis(pooled, order, axis=-1),
             np.cumsum(np.take_along_axis(weights.reshape(pooled.shape), order, axis=-1),
                       axis=-1))
+
+
+def local_amplitude(x, origins, window):
+    """
+    Root mean square deviation of the last ``window`` samples before each origin from their mean.
+
+    ``x`` (T, n) is the history, ``origins`` (J,) the samples known at each origin; (J, n).
+    """
+    return np.stack([x[max(0, o - window):o].std(axis=0) for o in origins])
+
+
+def local_ratio(amplitude, reference):
+    """Return ``amplitude / reference`` (J, n), 1 where either is not positive (no scale)."""
+    usable = (amplitude > 0) & (reference > 0)
+    return np.where(usable, amplitude / np.where(usable, reference, 1.0), 1.0)
+
+
+def local_calibration(residuals, valid, origins, ratio, samples_per_wave, now, level, block,
+                      cap):
+    """
+    Calibrate the band on residuals divided by a power of the local amplitude ratio.
+
+    For every exponent ``p`` of :data:`LOCAL_EXPONENTS` the residuals of origin ``j`` are
+    divided by ``ratio[j] ** p`` and calibrated (:func:`conformal_calibration`). Each origin
+    scores the band it would have had, from the scale of the other origins and capped at
+    ``cap`` as the band is, by the interval score (Gneiting & Raftery 2007: width plus
+    ``2 / (1 - level)`` times the miss). In the first :data:`LOCAL_HORIZON_WAVES` horizon
+    waves, per wave and variable, the exponent of the lowest recency-weighted score is kept
+    (the first, 0, where none gives a finite band); later waves keep exponent 0.
+
+    Parameters
+    ----------
+    residuals, valid, origins, samples_per_wave, now
+        As :func:`conformal_calibration`.
+    ratio : ndarray, shape (J, n)
+        Local amplitude ratio at every origin (:func:`local_ratio`).
+    level, block : float
+        Nominal coverage and the finite-sample block of :func:`conformal_factor`.
+    cap : ndarray, shape (H, n)
+        The largest half-width (the climatological one at ``level``).
+
+    Returns
+    -------
+    exponent : ndarray, shape (now, n)
+        The exponent chosen.
+    scale, scores, cumulative
+        As :func:`conformal_calibration`, of the chosen normalised residuals.
+
+    """
+    spw = samples_per_wave
+    residuals = np.where(valid, residuals, 0.0)
+    exponents = np.asarray(LOCAL_EXPONENTS)
+    calibrations, losses = [], []
+    for p in exponents:
+        local = ratio[:, None] ** p                                      # (J, 1, n)
+        normalised = residuals / local
+        calibration = conformal_calibration(normalised, valid, origins, spw, now)
+        factor = np.repeat(conformal_factor(*calibration[1:], level, block), spw, axis=0)
+        weight, _, others = _scales(normalised, valid, origins, spw)
+        with np.errstate(invalid='ignore'):          # inf * 0 (a constant channel)
+            half = np.minimum(factor * others * local, cap)              # (J, H, n)
+            loss = weight * (2.0 * half + 2.0 / (1.0 - level)
+                             * np.maximum(np.abs(residuals) - half, 0.0))
+        loss = np.sum(loss, axis=0).reshape(now, spw, -1).sum(axis=1)   # (now, n)
+        calibrations.append(calibration)
+        losses.append(np.where(np.isnan(loss), np.inf, loss))
+    exponent = np.argmin(np.stack(losses), axis=0)                       # first if all inf
+    exponent[LOCAL_HORIZON_WAVES:] = 0
+    pick = exponent[None, ..., None]
+    scale = np.stack([c[0] for c in calibrations])                       # (P, H, n)
+    lead = np.repeat(exponent, spw, axis=0)[None]
+    return (exponents[exponent], np.take_along_axis(scale, lead, axis=0)[0],
+            *(np.take_along_axis(np.stack([c[k] for c in calibrations]),
+                                 np.broadcast_to(pick, (1,) + calibrations[0][k].shape),
+                                 axis=0)[0] for k in (1, 2)))
 
 
 def conformal_factor(scores, cumulative, level, block=1.0):

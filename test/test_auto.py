@@ -4,7 +4,7 @@
 import numpy as np
 import pytest
 
-from ship_dmd_forecast import auto
+from ship_dmd_forecast import auto, auto_calibration
 from ship_dmd_forecast.auto import AutoForecaster, damped, free_growth, MAX_GROWTH
 from ship_dmd_forecast.auto_calibration import conformal_calibration, conformal_factor
 from ship_dmd_forecast.auto_selection import backtest_origins
@@ -161,10 +161,15 @@ def test_refit_keeps_the_calibration_and_matches_fit(monkeypatch):
     moved = model.forecast(2 * SPW)
     assert not np.allclose(moved, y)
     new_lo, new_hi = model.interval(2 * SPW)
-    # the calibrated half-width is kept wherever neither history's climatological band caps it
+    # the calibrated half-width is kept, times the change of the local amplitude (the
+    # standard deviation of the last 2 waves) to the exponent, wherever neither history's
+    # climatological band caps it
     kept = ~climatological & ~model.climatological(2 * SPW)
     assert kept.sum() >= SPW
-    np.testing.assert_allclose((new_hi - moved)[kept], (hi - y)[kept], rtol=1e-9, atol=1e-12)
+    change = (x[1200 + SPW - 2 * SPW:1200 + SPW].std(axis=0)
+              / x[1200 - 2 * SPW:1200].std(axis=0)) ** np.repeat(model.local_exponent, SPW, 0)
+    np.testing.assert_allclose((new_hi - moved)[kept], ((hi - y) * change)[kept], rtol=1e-9,
+                               atol=1e-12)
     fresh = AutoForecaster(samples_per_wave=SPW, now=2).fit(x[SPW:1200 + SPW], DT)
     for c in model._used():
         np.testing.assert_allclose(model._state['coefficients'][c],
@@ -390,3 +395,116 @@ def test_weighted_conformal_calibration_against_direct_loops(monkeypatch, half_l
         rank = int(np.ceil((scores.size + 1) * level))
         np.testing.assert_allclose(hi[0, 0], scores[rank - 1] * np.sqrt(total[0] / len(r)),
                                    rtol=1e-12)
+
+
+def local_interval_scores(residuals, valid, origins, ratio, spw, now, level, cap):
+    """Direct loops: recency-weighted mean interval score per exponent, wave and variable."""
+    exponents = auto_calibration.LOCAL_EXPONENTS
+    loss = np.zeros((len(exponents), now, residuals.shape[-1]))
+    for e, p in enumerate(exponents):
+        normalised = residuals / ratio[:, None] ** p
+        half = weighted_conformal_half_width(normalised, valid, origins, spw, now, level, 8.0)
+        for wave in range(now):
+            # origins whose whole wave is in the history, weighted from the newest of them
+            whole = [j for j in range(len(origins)) if valid[j, (wave + 1) * spw - 1, 0]]
+            age = (origins[whole].max() - origins[whole]) / spw
+            share = dict(zip(whole, 0.5 ** (age / 8.0) / np.sum(0.5 ** (age / 8.0))))
+            for h in range(wave * spw, (wave + 1) * spw):
+                rows = np.flatnonzero(valid[:, h, 0])
+                w = 0.5 ** ((origins[rows].max() - origins[rows]) / spw / 8.0)
+                for v in range(residuals.shape[-1]):
+                    r = normalised[rows, h, v]
+                    factor = half[h, v] / np.sqrt(np.sum(w * r ** 2) / np.sum(w))
+                    for k in range(len(rows)):
+                        if rows[k] not in share:
+                            continue
+                        rest = np.arange(len(rows)) != k
+                        band = factor * np.sqrt(np.sum(w[rest] * r[rest] ** 2)
+                                                / np.sum(w[rest]))
+                        band = min(band * ratio[rows[k], v] ** p, cap[h, v])
+                        miss = max(abs(residuals[rows[k], h, v]) - band, 0.0)
+                        loss[e, wave, v] += share[rows[k]] * (2 * band + 2 / (1 - level) * miss)
+    return loss
+
+
+def test_local_calibration_chooses_the_exponent_of_the_lowest_interval_score():
+    spw, now, n, level = 4, 2, 2, 0.8
+    length, count = 1000, 14
+    origins = length - spw * np.arange(1, count + 1)
+    rng = np.random.default_rng(43)
+    ratio = np.exp(rng.normal(0.0, 0.5, (count, n)))
+    # variable 0: the error scale is the local amplitude; variable 1: unrelated to it
+    residuals = rng.standard_normal((count, now * spw, n)) * np.stack(
+        [ratio[:, 0], np.ones(count)], axis=1)[:, None]
+    valid = (origins[:, None] + np.arange(now * spw) < length)[..., None]
+    # a cap that binds in the second half of the first wave of variable 0
+    cap = np.full((now * spw, n), np.inf)
+    cap[spw // 2:spw, 0] = 1.2
+    exponent, scale, scores, cumulative = auto_calibration.local_calibration(
+        residuals, valid, origins, ratio, spw, now, level, 1.0, cap)
+    loss = local_interval_scores(residuals, valid, origins, ratio, spw, now, level, cap)
+    chosen = np.asarray(auto_calibration.LOCAL_EXPONENTS)[np.argmin(loss, axis=0)]
+    # the first wave follows the local amplitude, the later ones do not
+    np.testing.assert_array_equal(exponent[:1], chosen[:1])
+    np.testing.assert_array_equal(exponent[1:], 0.0)
+    assert exponent[0, 0] > 0
+    # the returned calibration is that of the residuals divided by ratio ** exponent
+    local = ratio[:, None] ** np.repeat(exponent, spw, axis=0)
+    expected = conformal_calibration(residuals / local, valid, origins, spw, now)
+    for got, want in zip((scale, scores, cumulative), expected):
+        np.testing.assert_allclose(got, want, rtol=1e-12)
+
+
+def test_local_calibration_follows_a_planted_scale_and_ignores_an_unrelated_one():
+    spw, now, level = 4, 1, 0.9
+    length, count = 2000, 120
+    origins = length - spw * np.arange(1, count + 1)
+    rng = np.random.default_rng(44)
+    ratio = np.repeat(np.exp(rng.normal(0.0, 0.6, (count, 1))), 2, axis=1)
+    z = rng.standard_normal((count, spw, 2))
+    residuals = z * np.stack([ratio[:, 0], np.ones(count)], axis=1)[:, None]
+    valid = np.ones((count, spw, 1), dtype=bool)
+    exponent = auto_calibration.local_calibration(residuals, valid, origins, ratio, spw, now,
+                                                  level, 1.0, np.full((spw, 2), np.inf))[0]
+    assert exponent[0, 0] >= 0.75 and exponent[0, 1] <= 0.25
+
+
+def test_local_amplitude_of_a_sinusoid_is_its_amplitude_over_root_two():
+    spw = 16
+    t = np.arange(400)
+    x = np.column_stack([3.0 * np.sin(2 * np.pi * t / spw) + 5.0, np.full(t.size, 2.0)])
+    amplitude = auto_calibration.local_amplitude(x, np.array([400, 100, 2 * spw]), 2 * spw)
+    np.testing.assert_allclose(amplitude[:, 0], 3.0 / np.sqrt(2.0), rtol=1e-12)
+    np.testing.assert_allclose(amplitude[:, 1], 0.0, atol=1e-12)
+    # a constant channel has no local scale: the ratio is 1, never 0 or NaN
+    ratio = auto_calibration.local_ratio(amplitude, np.array([1.5, 0.0]))
+    np.testing.assert_allclose(ratio, [[3.0 / np.sqrt(2.0) / 1.5, 1.0]] * 3, rtol=1e-12)
+
+
+def test_band_follows_the_local_amplitude_on_refit():
+    x = ar2(1300, seed=26)
+    model = AutoForecaster(samples_per_wave=SPW, now=2).fit(x[:1200], DT)
+    exponent = model.local_exponent
+    assert np.all(exponent[0] > 0) and np.all(exponent[1] == 0)
+    y = model.forecast(2 * SPW)
+    half = model.interval(2 * SPW)[1] - y
+    capped = model.climatological(2 * SPW)
+    # the same history with its last 2 waves louder (about their mean) by 1.2: the local
+    # amplitude grows by 1.2, and every uncapped half-width of the first wave by 1.2 to the
+    # exponent
+    louder = x[:1200].copy()
+    recent = louder[-2 * SPW:]
+    louder[-2 * SPW:] = recent.mean(axis=0) + 1.2 * (recent - recent.mean(axis=0))
+    model.refit(louder, DT)
+    new_half = model.interval(2 * SPW)[1] - model.forecast(2 * SPW)
+    kept = ~capped & ~model.climatological(2 * SPW)
+    kept[SPW:] = False
+    assert kept.sum() >= SPW // 2
+    growth = np.broadcast_to(1.2 ** exponent[0], half.shape)
+    np.testing.assert_allclose(new_half[kept], (growth * half)[kept], rtol=1e-9)
+    # paths still match the band: their 5-95 % quantiles are the 90 % interval
+    paths = model.sample_paths(2 * SPW, 4000, seed=3)
+    lo, hi = model.interval(2 * SPW)
+    width = hi - lo
+    assert np.all(np.abs(np.quantile(paths, 0.95, axis=0) - hi) <= 0.15 * width)
+    assert np.all(np.abs(np.quantile(paths, 0.05, axis=0) - lo) <= 0.15 * width)

@@ -62,8 +62,14 @@ def test_sample_path_quantiles_match_the_interval(fitted):
 
 def test_sample_path_correlations_are_those_of_the_backtest_errors(fitted):
     steps = 2 * SPW
-    # independent computation: recency-weighted second moments of the complete error paths
-    errors = fitted.error_paths[:, :steps]
+    # independent computation: recency-weighted second moments of the complete error paths,
+    # each divided by its origin's local amplitude ratio (standard deviation of the 2 waves
+    # before it over their root mean square) to the exponent of the band
+    x = coupled(1400, seed=51)
+    amplitude = np.array([x[o - 2 * SPW:o].std(axis=0) for o in fitted.error_origins])
+    ratio = amplitude / np.sqrt(np.mean(amplitude ** 2, axis=0))
+    errors = fitted.error_paths[:, :steps] / ratio[:, None] ** np.repeat(
+        fitted.local_exponent, SPW, axis=0)[:steps]
     complete = ~np.isnan(errors).any(axis=(1, 2))
     assert complete.sum() >= 3
     origins = fitted.error_origins[complete]
