@@ -203,10 +203,11 @@ def test_reissue_forecasts_from_the_newest_samples_with_the_kept_models():
     y = model.forecast(SPW)
     lo, hi = model.interval(SPW)
     coefficients = [c.copy() for c in model._state['coefficients']]
-    # on the fitted snapshots a reissue is the fit's forecast and band
+    # on the fitted snapshots a reissue is the fit's forecast and band (up to rounding: the
+    # fit forecasts from every origin in one batch)
     model.reissue(x[:5000], DT)
-    np.testing.assert_array_equal(model.forecast(SPW), y)
-    np.testing.assert_array_equal(model.interval(SPW)[1], hi)
+    np.testing.assert_allclose(model.forecast(SPW), y, rtol=1e-10, atol=1e-12)
+    np.testing.assert_allclose(model.interval(SPW)[1], hi, rtol=1e-10, atol=1e-12)
     sigma_h = np.sqrt(np.cumsum(psi_weights(SPW) ** 2))
     for k in range(1, SPW):
         model.reissue(x[k:5000 + k], DT)
