@@ -156,7 +156,6 @@ def spin(executor, until=None, on_tick=None, timeout_s=0.1):
 
     """
     import rclpy
-    from rclpy._rclpy_pybind11 import RCLError
     from rclpy.executors import ExternalShutdownException
     try:
         while rclpy.ok():
@@ -167,8 +166,9 @@ def spin(executor, until=None, on_tick=None, timeout_s=0.1):
                 return True
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except RCLError:
+    except RuntimeError:     # RCLError is one
         if rclpy.ok():
             raise
-        # a signal shut the context down while spin_once built its wait set: a stop
+        # a signal shut the context down while spin_once built its wait set, or while the
+        # events executor handed a message over (a pybind11 conversion error): a stop
     return False

@@ -21,6 +21,7 @@ import time
 from mcap.reader import make_reader
 import numpy as np
 import pytest
+import rclpy
 from rosbags.rosbag2 import Reader, Writer
 from rosbags.rosbag2 import StoragePlugin
 from rosbags.typesys import get_typestore, Stores
@@ -404,3 +405,31 @@ def test_forecaster_killed_and_restarted_while_replay_goes_on(tmp_path):
 
 if __name__ == '__main__':
     sys.exit(pytest.main([__file__, '-q']))
+
+
+class _FailingExecutor:
+    """An executor whose ``spin_once`` raises, after shutting the context down if asked."""
+
+    def __init__(self, shut_down_first):
+        self.shut_down_first = shut_down_first
+
+    def spin_once(self, timeout_sec=None):
+        if self.shut_down_first:
+            rclpy.shutdown()          # as the SIGINT handler does
+        raise RuntimeError("Unable to convert call argument '0' to Python object")
+
+
+def test_spin_stops_on_an_error_raised_after_shutdown_and_raises_it_before():
+    """The events executor's conversion error at SIGINT is a stop; while running, an error."""
+    from ship_dmd_forecast.executable import spin
+    rclpy.init()
+    try:
+        assert spin(_FailingExecutor(shut_down_first=True)) is False
+    finally:
+        rclpy.try_shutdown()
+    rclpy.init()
+    try:
+        with pytest.raises(RuntimeError, match='convert'):
+            spin(_FailingExecutor(shut_down_first=False))
+    finally:
+        rclpy.try_shutdown()
