@@ -466,15 +466,12 @@ class AutoForecaster:
         anchor = np.where(self.naive_last, x[-1], x.mean(axis=0))
         if not kept:
             self._climate_cache = {}
-            growth, damped_final = self._damp(
-                x, np.array([x.shape[0]]), [coefficients[c][None] for c in range(count)],
-                final[:count, None], anchor[None], chosen)
-            self.growth = growth[:, 0]
-            final[:count] = damped_final[:, 0]
-        else:
-            for c in chosen:
-                final[c] = damped(final[c][None], anchor[None], growth[c][None],
-                                  self.naive_last)[0]
+        growth, damped_final = self._damp(
+            x, np.array([x.shape[0]]), [coefficients[c][None] for c in range(count)],
+            final[:count, None], anchor[None], chosen,
+            None if growth is None else growth[:, None])
+        self.growth = growth[:, 0]
+        final[:count] = damped_final[:, 0]
         if self.combine:
             final[count] = self._combination(final[:, None])[0]
         models = (anchor + self._alpha * (final - anchor))[:, None]
@@ -501,7 +498,7 @@ class AutoForecaster:
             used.update(range(self.combine))
         return sorted(used)
 
-    def _damp(self, x, origins, coefficients, forecasts, anchors, wanted):
+    def _damp(self, x, origins, coefficients, forecasts, anchors, wanted, growth=None):
         """
         Damp the forecasts of the candidates ``wanted`` whose fits grow too much.
 
@@ -510,17 +507,19 @@ class AutoForecaster:
         the naive forecast there. Returns the growth (:func:`free_growth`), (C, J), NaN for
         the candidates not wanted, and the forecasts with every one whose growth exceeds
         :data:`MAX_GROWTH` scaled by :func:`damped`. Means and deviations are those of
-        ``x[:o]``.
+        ``x[:o]``. A given ``growth`` (C, J), an earlier issue's, is applied as it is.
         """
         drifting = self.naive_last
-        spread = prefix_spread(x, origins, drifting)
-        means = prefix_means(x, origins)
-        growth = np.full((len(self.candidates), len(origins)), np.nan)
         out = forecasts.copy()
+        if growth is None:
+            spread = prefix_spread(x, origins, drifting)
+            means = prefix_means(x, origins)
+            growth = np.full((len(self.candidates), len(origins)), np.nan)
+            for c in wanted:
+                growth[c] = free_growth(self._models.tails(x, origins, c) - means[:, None],
+                                        coefficients[c], self._lags[c], self.steps, spread,
+                                        drifting)
         for c in wanted:
-            growth[c] = free_growth(self._models.tails(x, origins, c) - means[:, None],
-                                    coefficients[c], self._lags[c], self.steps, spread,
-                                    drifting)
             out[c] = damped(forecasts[c], anchors, growth[c], drifting)
         return growth, out
 
