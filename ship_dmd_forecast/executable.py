@@ -166,9 +166,10 @@ def spin(executor, until=None, on_tick=None, timeout_s=0.1):
                 return True
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except RuntimeError:     # RCLError is one
-        if rclpy.ok():
+    except RuntimeError as error:     # RCLError is one
+        # a signal shut the context down while spin_once built its wait set, or SIGINT's
+        # KeyboardInterrupt broke the events executor's hand-over of a message, which
+        # pybind11 reports as a failed argument conversion: a stop
+        if rclpy.ok() and 'Unable to convert call argument' not in str(error):
             raise
-        # a signal shut the context down while spin_once built its wait set, or while the
-        # events executor handed a message over (a pybind11 conversion error): a stop
     return False

@@ -410,17 +410,18 @@ if __name__ == '__main__':
 class _FailingExecutor:
     """An executor whose ``spin_once`` raises, after shutting the context down if asked."""
 
-    def __init__(self, shut_down_first):
+    def __init__(self, shut_down_first, message="Unable to convert call argument '0'"):
         self.shut_down_first = shut_down_first
+        self.message = message
 
     def spin_once(self, timeout_sec=None):
         if self.shut_down_first:
             rclpy.shutdown()          # as the SIGINT handler does
-        raise RuntimeError("Unable to convert call argument '0' to Python object")
+        raise RuntimeError(self.message)
 
 
 def test_spin_stops_on_an_error_raised_after_shutdown_and_raises_it_before():
-    """The events executor's conversion error at SIGINT is a stop; while running, an error."""
+    """The events executor's conversion error at SIGINT is a stop; another error propagates."""
     from ship_dmd_forecast.executable import spin
     rclpy.init()
     try:
@@ -429,7 +430,9 @@ def test_spin_stops_on_an_error_raised_after_shutdown_and_raises_it_before():
         rclpy.try_shutdown()
     rclpy.init()
     try:
-        with pytest.raises(RuntimeError, match='convert'):
-            spin(_FailingExecutor(shut_down_first=False))
+        # the interrupted hand-over is a stop while the context is still up too
+        assert spin(_FailingExecutor(shut_down_first=False)) is False
+        with pytest.raises(RuntimeError, match='boom'):
+            spin(_FailingExecutor(shut_down_first=False, message='boom'))
     finally:
         rclpy.try_shutdown()
