@@ -18,47 +18,13 @@ selection and calibration. Usage::
 
 The parts live in :mod:`ship_dmd_forecast.auto_selection` (candidates, backtests, selection
 and combination), :mod:`ship_dmd_forecast.auto_calibration` (conformal intervals, recency
-weights, Newey-West) and :mod:`ship_dmd_forecast.auto_damping` (bounded forecasts); their
-public names are importable from here too. Every decision below is recorded with its
-measurement and command in ``docs/decisions/auto.md``:
-
-* Candidates: the study's VAR baseline (lags 0..32 step 2, all the past), a longer memory
-  (lags 0..48), the paper's ADMD(8, 2, 2) in delay form, the study's VAR on the last 64
-  waves (the shorter history, which wins after a change of sea or course) and the study's
-  memory at half its lag resolution (lags 0..32 step 4, well-posed on short histories); the naive
-  forecast (window mean, or last value of a drifting variable) is always one
-  (``#candidates``, ``#naive-forecast``, ``skill-v3.md#recency``).
-* The incumbent is the inverse-MSE combination of the two VARs (Bates & Granger 1969),
-  weights smooth in the lead (``#incumbent``).
-* Rolling-origin backtests one wave apart, strictly from the past, batched through prefix
-  Gram matrices and shared Cholesky factors (``#backtests``).
-* Another candidate replaces the incumbent per wave and variable only if its mean log loss,
-  origins weighted with a 16-wave half-life (``skill-v3.md#recency``), is lower by 3
-  Newey-West standard errors (``#selection``); an ill-posed fit must also beat
-  the naive forecast in plain mean square error, else the well-posed row of the lowest mean
-  loss that does is used (``#ill-posed-fits``).
-* Growing fits are damped to a free-response growth of 2 over the horizon; selection reads
-  the undamped backtests, calibration the damped ones (``#bounded-forecasts``).
-* Shrinkage toward the naive forecast is optional and off (``#shrinkage``).
-* Intervals: normalised split conformal on late backtest origins, leave-one-origin-out
-  scores, recency weights with an 8-wave half-life, the new forecast one effective score of
-  a quarter wave of leads (``#intervals``, ``#recency-weights``, ``#effective-scores``);
-  in the first horizon wave the band scales with the local amplitude at the origin (the
-  standard deviation of the last 2 waves relative to the calibration origins'), to a power
-  chosen per variable by the backtests' interval score, and follows it on every refit
-  (``#local-amplitude``).
-* Refit keeps the selection and calibration and costs a few VAR fits (``#refit``); held-out
-  skill against the VAR baseline is in ``#held-out-check``.
-* Fit for a controller from the minimum history on (:mod:`ship_dmd_forecast.auto_climatology`,
-  ``#short-history``): hand-overs between models are blended over the lead; the naive
-  forecast, and where no backtest calibrates a band the forecast, is the climatology of the
-  last 64 waves anchored on the last observation (a stationary variable tends to its mean, a
-  drifting one, a position, keeps its last value); no forecast step exceeds 3x the largest
-  step of the last 8 waves; the band never exceeds the climatological band and is never
-  infinite.
-* :meth:`AutoForecaster.sample_paths` draws joint scenarios: a Gaussian multiplier bootstrap
-  of the backtest error paths, scaled to the 90 % band (``#scenario-paths``).
-* Deterministic: the same history gives the same forecast bit for bit.
+weights, Newey-West), :mod:`ship_dmd_forecast.auto_climatology` (blending, the climatological
+forecast and band, scenario paths) and :mod:`ship_dmd_forecast.auto_damping` (bounded
+forecasts). Every decision, with its measurement and command, is in
+``docs/decisions/auto.md``, under the anchor the code cites (``#candidates``,
+``#incumbent``, ``#selection``, ``#ill-posed-fits``, ``#intervals``, ``#local-amplitude``,
+``#short-history``, ``#scenario-paths``, ...). The same history gives the same forecast bit
+for bit.
 """
 import numpy as np
 
