@@ -115,10 +115,36 @@ def run_main(prog, body, argv=None, handle_sigterm=True):
             signal.signal(signal.SIGTERM, previous)
 
 
+def _stop_quietly(signum, frame):
+    """SIGINT inside a ROS session: rclpy's handler has already shut the context down."""
+
+
+@contextlib.contextmanager
+def _sigint_leaves_stop_to_rclpy():
+    """
+    Make SIGINT a no-op at the Python level for the block (where it is the default).
+
+    rclpy's handler, installed by ``rclpy.init`` over Python's, shuts the context down and
+    then calls Python's: the default raises ``KeyboardInterrupt`` wherever the main thread
+    is, also inside the events executor's hand-over of a message, where pybind11 turns it
+    into an unrelated ``RuntimeError`` (an exit 1 at Ctrl-C). The shutdown alone stops
+    :func:`spin` and every loop that checks ``rclpy.ok()``.
+    """
+    previous = None
+    if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+        with contextlib.suppress(ValueError):    # not in the main thread
+            previous = signal.signal(signal.SIGINT, _stop_quietly)
+    try:
+        yield
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGINT, previous)
+
+
 @contextlib.contextmanager
 def ros_session(argv):
     """
-    Initialise rclpy for the block and shut it down after.
+    Initialise rclpy for the block and shut it down after; SIGINT stops it by the shutdown.
 
     Parameters
     ----------
@@ -127,11 +153,14 @@ def ros_session(argv):
 
     """
     import rclpy
-    rclpy.init(args=argv)
-    try:
-        yield
-    finally:
-        rclpy.try_shutdown()
+    from rclpy.signals import uninstall_signal_handlers
+    with _sigint_leaves_stop_to_rclpy():      # before rclpy.init, which chains to it
+        rclpy.init(args=argv)
+        try:
+            yield
+        finally:
+            rclpy.try_shutdown()
+            uninstall_signal_handlers()       # try_shutdown leaves them in place
 
 
 def spin(executor, until=None, on_tick=None, timeout_s=0.1):
@@ -166,10 +195,8 @@ def spin(executor, until=None, on_tick=None, timeout_s=0.1):
                 return True
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except RuntimeError as error:     # RCLError is one
-        # a signal shut the context down while spin_once built its wait set, or SIGINT's
-        # KeyboardInterrupt broke the events executor's hand-over of a message, which
-        # pybind11 reports as a failed argument conversion: a stop
-        if rclpy.ok() and 'Unable to convert call argument' not in str(error):
+    except RuntimeError:     # RCLError is one
+        if rclpy.ok():
             raise
+        # a signal shut the context down while spin_once built its wait set: a stop
     return False

@@ -421,7 +421,7 @@ class _FailingExecutor:
 
 
 def test_spin_stops_on_an_error_raised_after_shutdown_and_raises_it_before():
-    """The events executor's conversion error at SIGINT is a stop; another error propagates."""
+    """A RuntimeError after the signal's shutdown is a stop; one while the context is up is not."""
     from ship_dmd_forecast.executable import spin
     rclpy.init()
     try:
@@ -430,9 +430,24 @@ def test_spin_stops_on_an_error_raised_after_shutdown_and_raises_it_before():
         rclpy.try_shutdown()
     rclpy.init()
     try:
-        # the interrupted hand-over is a stop while the context is still up too
-        assert spin(_FailingExecutor(shut_down_first=False)) is False
-        with pytest.raises(RuntimeError, match='boom'):
-            spin(_FailingExecutor(shut_down_first=False, message='boom'))
+        with pytest.raises(RuntimeError, match='Unable to convert'):
+            spin(_FailingExecutor(shut_down_first=False))
     finally:
         rclpy.try_shutdown()
+
+
+def test_sigint_in_a_ros_session_shuts_down_without_keyboard_interrupt():
+    """SIGINT stops a session by rclpy's shutdown alone; Python's handler comes back after."""
+    import os
+    from rclpy.signals import uninstall_signal_handlers
+    from ship_dmd_forecast.executable import ros_session
+    uninstall_signal_handlers()           # the earlier tests' rclpy.init left them installed
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    with ros_session(['test']):
+        assert rclpy.ok()
+        os.kill(os.getpid(), signal.SIGINT)       # a KeyboardInterrupt would fail the test
+        deadline = time.monotonic() + 5.0
+        while rclpy.ok() and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert not rclpy.ok()
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler

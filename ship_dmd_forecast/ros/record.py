@@ -40,13 +40,13 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray
 import numpy as np
 import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from rclpy.utilities import remove_ros_args
 from rosbags.typesys import get_typestore, Stores
 from ship_dmd_forecast.bagio.recovery import StreamingBagWriter
-from ship_dmd_forecast.executable import run_main, spin
+from ship_dmd_forecast.executable import ros_session, run_main, spin
 from ship_dmd_forecast.messages import NS
 from ship_dmd_forecast.plot_units import axis_label, display_unit
 from ship_dmd_forecast.ros.replay import message_class
@@ -233,38 +233,36 @@ def record(args, argv):
         if not args.overwrite:
             raise ValueError(f'{path} exists (use --overwrite)')
         shutil.rmtree(path)
-    rclpy.init(args=argv)
-    node = rclpy.create_node('record')
-    recorder = None
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    start = time.monotonic()
-    next_summary = [start + args.summary_period]
+    with ros_session(argv):
+        node = rclpy.create_node('record')
+        recorder = None
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        start = time.monotonic()
+        next_summary = [start + args.summary_period]
 
-    def tick():
-        recorder.flush()
-        now = time.monotonic()
-        if args.summary_period > 0 and now >= next_summary[0]:
-            print(summary_line(now - start, recorder.forecasts, recorder.status), flush=True)
-            next_summary[0] += args.summary_period
+        def tick():
+            recorder.flush()
+            now = time.monotonic()
+            if args.summary_period > 0 and now >= next_summary[0]:
+                print(summary_line(now - start, recorder.forecasts, recorder.status),
+                      flush=True)
+                next_summary[0] += args.summary_period
 
-    def done():
-        return args.duration is not None and time.monotonic() - start >= args.duration
+        def done():
+            return args.duration is not None and time.monotonic() - start >= args.duration
 
-    try:
-        recorder = Recorder(node, path, args.node, args.flush_period, dict(args.also))
-        spin(executor, until=done, on_tick=tick)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if recorder is not None:
-            recorder.close()
-            counts = ', '.join(f'{t} {c}' for t, c in recorder.counts.items())
-            print(f'record: wrote {path} ({counts})', flush=True)
-            if args.summary_period > 0:
-                print('\n'.join(skill_report(recorder.status)), flush=True)
-        node.destroy_node()
-        rclpy.try_shutdown()
+        try:
+            recorder = Recorder(node, path, args.node, args.flush_period, dict(args.also))
+            spin(executor, until=done, on_tick=tick)
+        finally:
+            if recorder is not None:
+                recorder.close()
+                counts = ', '.join(f'{t} {c}' for t, c in recorder.counts.items())
+                print(f'record: wrote {path} ({counts})', flush=True)
+                if args.summary_period > 0:
+                    print('\n'.join(skill_report(recorder.status)), flush=True)
+            node.destroy_node()
     return 0
 
 

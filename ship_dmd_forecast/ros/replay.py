@@ -35,7 +35,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.utilities import remove_ros_args
 from rosbags.rosbag2 import Reader, ReaderError
 from rosgraph_msgs.msg import Clock
-from ship_dmd_forecast.executable import run_main, UnreadableInput
+from ship_dmd_forecast.executable import ros_session, run_main, UnreadableInput
 from ship_dmd_forecast.messages import NS
 
 
@@ -271,35 +271,34 @@ class Replayer:
 
 def _run(argv):
     options = parse_args(remove_ros_args(argv)[1:])
-    rclpy.init(args=argv)
-    node = rclpy.create_node('replay')
-    replayer = None
-    start = time.monotonic()
-    try:
-        replayer = Replayer(node, options)
-        if options.wait_subscribers > 0 and not replayer.wait_for_subscribers(
-                options.wait_subscribers):
-            node.get_logger().warning('not every topic has a subscriber; replaying anyway')
+    with ros_session(argv):
+        node = rclpy.create_node('replay')
+        replayer = None
         start = time.monotonic()
-        while replayer.play_once() and options.loop:
-            pass
-        if rclpy.ok():
-            print(f'replay: published {replayer.published} messages in '
-                  f'{time.monotonic() - start:.1f} s', flush=True)
-            if options.linger > 0:
-                acknowledged = replayer.wait_for_acknowledgements(options.linger)
-                print(f"replay: {'all' if acknowledged else 'not all'} acknowledged after "
+        try:
+            replayer = Replayer(node, options)
+            if options.wait_subscribers > 0 and not replayer.wait_for_subscribers(
+                    options.wait_subscribers):
+                node.get_logger().warning('not every topic has a subscriber; replaying anyway')
+            start = time.monotonic()
+            while replayer.play_once() and options.loop:
+                pass
+            if rclpy.ok():
+                print(f'replay: published {replayer.published} messages in '
                       f'{time.monotonic() - start:.1f} s', flush=True)
-        else:
-            print(f'replay: stopped after {replayer.published} messages', flush=True)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        if replayer is not None:
-            print(f'replay: stopped after {replayer.published} messages', flush=True)
-    finally:
-        if replayer is not None:
-            replayer.close()
-        node.destroy_node()
-        rclpy.try_shutdown()
+                if options.linger > 0:
+                    acknowledged = replayer.wait_for_acknowledgements(options.linger)
+                    print(f"replay: {'all' if acknowledged else 'not all'} acknowledged after "
+                          f'{time.monotonic() - start:.1f} s', flush=True)
+            else:
+                print(f'replay: stopped after {replayer.published} messages', flush=True)
+        except (KeyboardInterrupt, ExternalShutdownException):
+            if replayer is not None:
+                print(f'replay: stopped after {replayer.published} messages', flush=True)
+        finally:
+            if replayer is not None:
+                replayer.close()
+            node.destroy_node()
     return 0
 
 
