@@ -251,6 +251,12 @@ PARAMETERS = (
        "the newest row with the last refit's models (no least squares; no calm-window "
        "report), so that a controller's preview starts from the last observation; 0: only "
        'at refits', low=0, high=256),
+    _p('reissue_cpu_share', float, 0.25, 'fraction of one core',
+       'auto: a re-issue is skipped (counted) until the wall time of the last one, its '
+       'publication included, is at most this share of the time since it began, so that '
+       'a node behind its input (a fast replay, a loaded machine) catches up instead of '
+       'losing messages; 1: never skipped; offline use (evaluate, benches) makes every '
+       're-issue', low=0.0, high=1.0, open_low=True),
     _p('stabilize', bool, True, '', 'set positive growth rates to zero (paper)',
        restarts='model'),
     _p('grid_sampling', str, 'mean', '',

@@ -25,6 +25,10 @@ Key decisions (the story and the measurements: docs/decisions/engine.md):
   published and adopted by the next refit, so the refit-to-publish latency is a refit's
   (a full backtest of KCS costs about ten refits, its modal table about a hundred).
 - The first forecast of a grid segment waits for its first selection job, one wave.
+- Between refits ``auto`` issues the forecast again every ``reissue_rows`` rows; live
+  (``background=True``) a re-issue is skipped, and counted, until the last one took at
+  most ``reissue_cpu_share`` of the wall time since it began, so a node behind its input
+  catches up rather than losing messages.
 - ``background=False`` (the default) runs the jobs at once in the caller, after the
   refit's callbacks, so offline use and the tests see the node's schedule and the same
   numbers, deterministically; ``background=True`` (the node) runs them in the
@@ -136,6 +140,9 @@ class ForecastEngine:
         self.last_error = None
         self.published = 0
         self.reissued = 0                 # forecasts issued again between refits
+        self.reissues_skipped = 0         # re-issues skipped by reissue_cpu_share
+        self._paced = background          # live input: re-issues give way to keep up
+        self._reissue_free_at = -math.inf  # monotonic time [s] the next re-issue may start
         self._start = time.monotonic()
         self._inputs = InputLog(self._start)
         self._latency = LatencyLog()
@@ -355,9 +362,16 @@ class ForecastEngine:
                 if self._reissuing() and index - self._last_issue_row \
                         >= self.config['reissue_rows']:
                     self._last_issue_row = index
+                    began = time.monotonic()
+                    if self._paced and began < self._reissue_free_at:
+                        self.reissues_skipped += 1
+                        continue
                     result = self._reissue()
                     if result is not None and on_forecast is not None:
                         on_forecast(result)
+                    # the next one waits until this one is reissue_cpu_share of the time
+                    self._reissue_free_at = began + (time.monotonic() - began) \
+                        / self.config['reissue_cpu_share']
                 continue
             self._last_fit_segment = grid.segment
             self._last_fit_row = self._last_issue_row = index
@@ -670,6 +684,7 @@ class ForecastEngine:
             ('nonfinite_forecasts', str(self.nonfinite_forecasts)),
             ('internal_errors', str(self.internal_errors)),
             ('forecasts_reissued', str(self.reissued)),
+            ('reissues_skipped', str(self.reissues_skipped)),
         ]
         values = counter_values(self.published, self.latency_summary(), self.grid,
                                 self.encounter_period, failures, self.skill)

@@ -326,6 +326,46 @@ def test_auto_reissues_between_refits_from_the_newest_row():
     assert [r.stamp_ns for r in results] == [r.stamp_ns for r in issued]
 
 
+def test_a_reissue_waits_until_the_last_one_is_its_share_of_the_time(monkeypatch):
+    """``reissue_cpu_share`` 1/4: a re-issue as long as a row period runs every third row."""
+    import ship_dmd_forecast.engine as engine_module
+    items = messages(0.0, 60.0, 2.0)
+    full = make(method='auto', history_waves=16, now=1)        # offline: never paced
+    every_row = []
+    feed(full, items, every_row)
+    tick = 2.0 ** -6                          # [s], exact in binary: no rounding at the bound
+    clock = [0.0]
+    monkeypatch.setattr(engine_module.time, 'monotonic', lambda: clock[0])
+    paced = make(method='auto', history_waves=16, now=1, reissue_cpu_share=0.25)
+    paced._paced = True                       # as the node's engine (background=True) is
+    step, reissue = paced.grid.step, paced._reissue
+
+    def timed(function):
+        def advanced():
+            made = function()
+            if made:
+                clock[0] += tick              # a grid row's wait, or a re-issue's work
+            return made
+        return advanced
+    paced.grid.step, paced._reissue = timed(step), timed(reissue)
+    issued = []
+    feed(paced, items, issued)
+    refits = [r.stamp_ns for r in issued if not r.reissued]
+    assert refits == [r.stamp_ns for r in every_row if not r.reissued]
+    # one tick of work at 1/4: the next may begin 4 ticks after it began; a skipped row
+    # costs one tick, so the third row after a re-issue is the first free one
+    stamps = [r.stamp_ns for r in issued if r.reissued]
+    rows = [round((b - a) / (issued[0].dt * NS)) for a, b in zip(stamps, stamps[1:])
+            if not any(a < f < b for f in refits)]
+    assert len(rows) >= 20 and set(rows) == {3}, rows
+    skipped = sum(1 for r in every_row if r.reissued) - len(stamps)
+    assert paced.reissues_skipped == skipped > 0
+    assert values(paced.status())['reissues_skipped'] == str(skipped)
+    for r in issued:                          # each one the full engine's at that row
+        twin = next(t for t in every_row if t.stamp_ns == r.stamp_ns)
+        np.testing.assert_array_equal(r.values, twin.values)
+
+
 def worker_processes():
     """Return the live selection worker processes this process started."""
     return {p.pid for p in multiprocessing.active_children()}
@@ -336,6 +376,8 @@ def auto_engine(worker):
     return ForecastEngine({'variables': VARIABLES, 'encounter_period': 2.0, 'max_gap_s': 0.5,
                            'method': 'auto', 'history_waves': 12, 'now': 1,
                            'reselect_every': 2, 'blas_threads': 0,
+                           # fed faster than real time: no re-issue gives way
+                           'reissue_cpu_share': 1.0,
                            'selection_worker': worker or 'process'},
                           background=worker is not None)
 

@@ -331,8 +331,9 @@ def test_forecasts_equal_the_offline_core_on_the_committed_bags(ros_context, bag
 def test_auto_method_equals_the_offline_auto_forecaster(ros_context, synthetic_bag):
     """With method auto the node publishes AutoForecaster's forecast and band, on schedule."""
     from ship_dmd_forecast.auto import AutoForecaster
+    # fed faster than real time: reissue_cpu_share 1 keeps every re-issue
     node = make_node(encounter_period=2.0, max_gap_s=0.25, method='auto', history_waves=12,
-                     now=2, reselect_every=3)
+                     now=2, reselect_every=3, reissue_cpu_share=1.0)
     lower, upper = Recorder(), Recorder()
     node.pub_lower, node.pub_upper = lower, upper
     try:
