@@ -50,10 +50,10 @@ start() {
 echo "demo: replaying ${DURATION:-all} s of $BAG at ${RATE}x into the forecaster (params $PARAMS)"
 # reliable queues of about 10 s of input at 35x on both ends, so that a stall of a loaded
 # host loses no message; the live skill averages 20 forecasts (20 waves), not 10
-# forecasts at refits only: re-issued at every grid row (reissue_rows, 1 aboard) the 35x
-# replay asks 68 forecasts a second, which outran the node on this 2-core host and lost input
+# (at 35x a re-issue at every grid row is 68 forecasts a second: the node skips those it
+# cannot afford, reissue_cpu_share, and counts them in reissues_skipped)
 start forecaster forecaster --ros-args --params-file "$PARAMS" -p use_sim_time:=true \
-  -p input_qos:=reliable -p qos_depth:=10000 -p skill_window:=20 -p reissue_rows:=0
+  -p input_qos:=reliable -p qos_depth:=10000 -p skill_window:=20
 start roll_monitor roll_monitor --ros-args -p limit:=0.35
 # the bridge display (docs/bridge_display.md); a browser outside the network namespace of
 # scripts/isolated.sh cannot reach it: SHIP_DMD_NO_NETNS=1 make demo serves it to this machine
