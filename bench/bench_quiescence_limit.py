@@ -72,6 +72,21 @@ def fitted_errors(values, coefficients, lags, steps, count, end):
     return truth - forecasts
 
 
+def known_paths(known, forecast, errors):
+    """
+    Return scenario paths (paths, steps, n): the ``k`` known samples, then forecast + errors.
+
+    ``known`` (k, n) are the true first samples (k may be 0), ``forecast`` (steps - k, n) the
+    forecast from the sample after them, ``errors`` (paths, >= steps - k, n) error
+    trajectories from lead 0.
+    """
+    k, rest = known.shape[0], forecast.shape[0]
+    paths = np.empty((errors.shape[0], k + rest, forecast.shape[1]))
+    paths[:, :k] = known
+    paths[:, k:] = forecast + errors[:, :rest]
+    return paths
+
+
 def limit_probabilities(values, names, dt, auto_rows, known, error_count, whole=False):
     """
     Return, per event, the limit's and the upper bounds' start-now probabilities.
@@ -101,9 +116,7 @@ def limit_probabilities(values, names, dt, auto_rows, known, error_count, whole=
         for name in EVENTS:
             out[name][key] = np.empty(len(origins))
         for i, origin in enumerate(origins):
-            paths = np.empty((errors.shape[0], steps, values.shape[1]))
-            paths[:, :k] = values[origin:origin + k]
-            paths[:, k:] = forecasts[i] + errors[:, :steps - k]
+            paths = known_paths(values[origin:origin + k], forecasts[i], errors)
             history = values[origin - history_samples:origin]
             for name in EVENTS:
                 _, limits, t_op_waves, _ = table[name]
