@@ -252,7 +252,7 @@ PARAMETERS = (
        "report), so that a controller's preview starts from the last observation; 0: only "
        'at refits', low=0, high=256),
     _p('reissue_cpu_share', float, 0.25, 'fraction of one core',
-       'auto: a re-issue is skipped (counted) until the CPU time of the last one, its '
+       'auto: a re-issue is skipped (counted) until the wall time of the last one, its '
        'publication included, is at most this share of the time since it began, so that '
        'a node behind its input (a fast replay, a loaded machine) catches up instead of '
        'losing messages; 1: never skipped; offline use (evaluate, benches) makes every '

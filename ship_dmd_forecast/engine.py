@@ -26,8 +26,8 @@ Key decisions (the story and the measurements: docs/decisions/engine.md):
   (a full backtest of KCS costs about ten refits, its modal table about a hundred).
 - The first forecast of a grid segment waits for its first selection job, one wave.
 - Between refits ``auto`` issues the forecast again every ``reissue_rows`` rows; live
-  (``background=True``) a re-issue is skipped, and counted, until the last one's CPU time
-  is at most ``reissue_cpu_share`` of the time since it began, so a node behind its input
+  (``background=True``) a re-issue is skipped, and counted, until the last one took at
+  most ``reissue_cpu_share`` of the (wall) time since it began, so a node behind its input
   catches up rather than losing messages.
 - ``background=False`` (the default) runs the jobs at once in the caller, after the
   refit's callbacks, so offline use and the tests see the node's schedule and the same
@@ -362,16 +362,16 @@ class ForecastEngine:
                 if self._reissuing() and index - self._last_issue_row \
                         >= self.config['reissue_rows']:
                     self._last_issue_row = index
-                    began, cpu = time.monotonic(), time.thread_time()
+                    began = time.monotonic()
                     if self._paced and began < self._reissue_free_at:
                         self.reissues_skipped += 1
                         continue
                     result = self._reissue()
                     if result is not None and on_forecast is not None:
                         on_forecast(result)
-                    # the next one waits until this one's CPU time is reissue_cpu_share of
-                    # the time since it began (CPU, not wall: a busy host alone skips none)
-                    self._reissue_free_at = began + (time.thread_time() - cpu) \
+                    # the next one waits until this one took reissue_cpu_share of the time
+                    # since it began (wall time: on a busy host the node's share shrinks)
+                    self._reissue_free_at = began + (time.monotonic() - began) \
                         / self.config['reissue_cpu_share']
                 continue
             self._last_fit_segment = grid.segment

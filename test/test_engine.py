@@ -327,7 +327,7 @@ def test_auto_reissues_between_refits_from_the_newest_row():
 
 
 def test_a_reissue_waits_until_the_last_one_is_its_share_of_the_time(monkeypatch):
-    """``reissue_cpu_share`` 1/4: a re-issue of a row period's CPU runs every third row."""
+    """``reissue_cpu_share`` 1/4: a re-issue as long as a row period runs every third row."""
     import ship_dmd_forecast.engine as engine_module
     items = messages(0.0, 60.0, 2.0)
     full = make(method='auto', history_waves=16, now=1)        # offline: never paced
@@ -336,21 +336,18 @@ def test_a_reissue_waits_until_the_last_one_is_its_share_of_the_time(monkeypatch
     tick = 2.0 ** -6                          # [s], exact in binary: no rounding at the bound
     clock = [0.0]
     monkeypatch.setattr(engine_module.time, 'monotonic', lambda: clock[0])
-    cpu = [0.0]
-    monkeypatch.setattr(engine_module.time, 'thread_time', lambda: cpu[0])
     paced = make(method='auto', history_waves=16, now=1, reissue_cpu_share=0.25)
     paced._paced = True                       # as the node's engine (background=True) is
     step, reissue = paced.grid.step, paced._reissue
 
-    def timed(function, working):
+    def timed(function):
         def advanced():
             made = function()
             if made:
                 clock[0] += tick              # a grid row's wait, or a re-issue's work
-                cpu[0] += tick * working
             return made
         return advanced
-    paced.grid.step, paced._reissue = timed(step, False), timed(reissue, True)
+    paced.grid.step, paced._reissue = timed(step), timed(reissue)
     issued = []
     feed(paced, items, issued)
     refits = [r.stamp_ns for r in issued if not r.reissued]
