@@ -12,7 +12,9 @@ of the 90 % band over the 4 waves after the window (also per horizon wave, besid
 plain climatological band of the history), and the median NRMSE at NOW 4 of auto and
 of the VAR baseline (:class:`ship_dmd_forecast.baselines.VAR`, the study's) in the same run.
 A second table gives the median over windows of the NRMSE averaged over all variables at
-NOW 1, 2 and 4 for both. Prints Markdown.
+NOW 1, 2 and 4 for both, the coverage of all variables, and the mean width and interval score
+(Gneiting & Raftery 2007) of the band over the 4 waves, in units of the history's standard
+deviation (all variables but constant ones). Prints Markdown.
 
 Usage: ``python bench/bench_short_history.py [--windows 40] [--seed 7]
 [--bags 5415m_short_crested 5415m_course_keeping_noisy] [--histories 12 24 64]
@@ -85,7 +87,7 @@ def run(values, dt, waves, windows, seed):
     ends = np.sort(rng.choice(np.arange(length, values.shape[0] - steps + 1), windows,
                               replace=False))
     out = {'step': [], 'band': [], 'inside': [], 'by_wave': [], 'climate': [], 'auto': [],
-           'var': []}
+           'var': [], 'width': [], 'score': []}
     for end in ends:
         history, truth = values[end - length:end], values[end:end + steps]
         auto.fit(history, dt)
@@ -95,6 +97,13 @@ def run(values, dt, waves, windows, seed):
         with np.errstate(invalid='ignore'):
             out['band'].append(np.max(hi - lo, axis=0) / (2 * 1.645 * history.std(axis=0)))
         inside = (truth >= lo) & (truth <= hi)
+        # width and interval score (Gneiting & Raftery 2007) over the leads, in units of the
+        # history's standard deviation (NaN for a constant variable)
+        with np.errstate(divide='ignore', invalid='ignore'):
+            sd = np.where(history.std(axis=0) > 0, history.std(axis=0), np.nan)
+            miss = np.maximum(lo - truth, 0.0) + np.maximum(truth - hi, 0.0)
+            out['width'].append(np.mean(hi - lo, axis=0) / sd)
+            out['score'].append(np.mean(hi - lo + 2.0 / (1.0 - LEVEL) * miss, axis=0) / sd)
         out['inside'].append(np.mean(inside, axis=0))
         out['by_wave'].append(inside.reshape(NOW, SAMPLES_PER_WAVE, -1).mean(axis=1))
         # the plain climatological band of the last 64 waves, for reference: mean +- the
@@ -149,15 +158,17 @@ def main():
         mean_var = np.median(scores['var'].mean(axis=-1), axis=0)
         totals.append(f'| {waves} waves | {triple(mean_auto, ".3f")} | '
                       f'{triple(mean_var, ".3f")} | '
-                      f'{scores["inside"].mean():.3f} |')
+                      f'{scores["inside"].mean():.3f} | {np.nanmean(scores["width"]):.3f} | '
+                      f'{np.nanmean(scores["score"]):.3f} |')
     print(f'Heave / roll / pitch ({len(args.bags)} x {args.windows} windows per row):\n')
     print('| history | step <= 3x | worst step | band / clim. band | coverage 90 % '
           '| NRMSE NOW 4 auto | NRMSE NOW 4 VAR |')
     print('|---|---|---|---|---|---|---|')
     print('\n'.join(rows))
     print('\nAll variables, median over windows of the NRMSE averaged over variables:\n')
-    print('| history | auto NOW 1 / 2 / 4 | VAR NOW 1 / 2 / 4 | coverage (all) |')
-    print('|---|---|---|---|')
+    print('| history | auto NOW 1 / 2 / 4 | VAR NOW 1 / 2 / 4 | coverage (all) '
+          '| width / sd | interval score / sd |')
+    print('|---|---|---|---|---|---|')
     print('\n'.join(totals))
     print('\nCoverage per horizon wave, heave / roll / pitch: the 90 % band of auto, and the '
           'plain climatological band of the last 64 waves (mean +- 90 % quantile of '

@@ -32,7 +32,7 @@ from .admd import ModalTable
 from .auto_calibration import (CALIBRATION_FRACTION, calibration_origins,
                                conformal_calibration, conformal_factor,
                                EFFECTIVE_SCORE_LEADS, local_amplitude, local_calibration,
-                               local_ratio, LOCAL_WAVES, newey_west_variance,
+                               local_ratio, LOCAL_WAVES, newey_west_variance, pooled_factor,
                                RECENCY_HALF_LIFE)
 from .auto_climatology import (BLEND_LEADS, CLIMATE_STARTS_PER_WAVE, CLIMATE_WAVES,
                                climatological_centre, climatological_forecast,
@@ -623,7 +623,7 @@ class AutoForecaster:
         And where the cap binds (the band is the climatological one), (steps, n) of bool.
         """
         band = self._climate_band(self._fitted()['x'], level)[:steps]   # first: fitted?
-        factor = conformal_factor(self._scores, self._cumulative, level, self._block)
+        factor = pooled_factor(self._scores, self._cumulative, level, self._block)
         factor = np.repeat(factor, self.samples_per_wave, axis=0)[:steps]
         scale = self._scale[:steps] * self._fitted()['local'][:steps]
         with np.errstate(invalid='ignore'):          # inf * 0 (a constant channel): inf

@@ -25,6 +25,9 @@ Key decisions (each measured there):
   the last :data:`LOCAL_WAVES` waves from their mean relative to its mean square over the
   calibration origins, raised per variable to the exponent of :data:`LOCAL_EXPONENTS` with
   the lowest backtest interval score, in the first horizon wave (``#local-amplitude``).
+* The half-width factor of a variable is at least that of the normalised scores of all
+  variables pooled (:func:`pooled_factor`): at short history a variable's own few scores
+  understate the tail (``#short-history-pooled-factor``).
 """
 import numpy as np
 
@@ -247,3 +250,43 @@ def conformal_factor(scores, cumulative, level, block=1.0):
     usable = index < scores.shape[-1]
     return np.where(usable, np.take_along_axis(
         scores, np.minimum(index, scores.shape[-1] - 1)[..., None], axis=-1)[..., 0], np.inf)
+
+
+def pooled_factor(scores, cumulative, level, block=1.0):
+    """
+    Half-width factor per wave and variable, (now, n): at least the variables' pooled one.
+
+    The larger of the variable's own :func:`conformal_factor` and that of the normalised
+    scores of all variables with a scale pooled per wave (a constant channel, all scores 0,
+    is left out), where the new forecast counts as ``block`` scores per pooled variable, as
+    in each variable's own rank. The scores are normalised, so the pool shares their tail;
+    at short history a variable's own few scores understate it
+    (``docs/decisions/auto.md#short-history-pooled-factor``). Inf where the own factor is.
+
+    Parameters
+    ----------
+    scores, cumulative : ndarray, shape (now, n, N)
+        Sorted scores per wave and variable and their cumulative weights
+        (:func:`conformal_calibration`).
+    level : float
+        Nominal coverage in (0, 1).
+    block : float
+        Scores of the newest origin's weight that the new forecast counts as, per variable.
+
+    Returns
+    -------
+    ndarray, shape (now, n)
+        The half-width factor, in units of the scale.
+
+    """
+    own = conformal_factor(scores, cumulative, level, block)
+    now = scores.shape[0]
+    scaled = np.any(np.isfinite(scores) & (scores > 0), axis=-1)        # (now, n)
+    weights = np.diff(cumulative, axis=-1, prepend=0.0) * scaled[..., None]
+    flat = scores.reshape(now, 1, -1)
+    order = np.argsort(flat, axis=-1, kind='stable')
+    pooled = conformal_factor(
+        np.take_along_axis(flat, order, axis=-1),
+        np.cumsum(np.take_along_axis(weights.reshape(now, 1, -1), order, axis=-1), axis=-1),
+        level, block * np.maximum(np.sum(scaled, axis=-1), 1)[:, None])
+    return np.maximum(own, pooled)

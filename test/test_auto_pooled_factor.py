@@ -1,0 +1,91 @@
+# Copyright 2026 ship_dmd_forecast contributors
+# SPDX-License-Identifier: Apache-2.0
+"""The half-width factor pooled over variables: direct loops and a closed form."""
+import numpy as np
+from scipy.stats import norm
+
+from ship_dmd_forecast.auto import AutoForecaster
+from ship_dmd_forecast.auto_calibration import (conformal_calibration, conformal_factor,
+                                                pooled_factor)
+
+
+def direct_pooled(scores, cumulative, level, block):
+    """Direct loops: the weighted quantile of all non-constant variables' scores of a wave."""
+    now, n, _ = scores.shape
+    out = np.empty(now)
+    for wave in range(now):
+        merged, count = [], 0
+        for v in range(n):
+            finite = scores[wave, v][np.isfinite(scores[wave, v])]
+            if not np.any(finite > 0):
+                continue                                    # a constant channel
+            count += 1
+            previous = 0.0
+            for s, c in zip(scores[wave, v], cumulative[wave, v]):
+                merged.append((s, c - previous))
+                previous = c
+        merged.sort(key=lambda pair: pair[0])
+        total = sum(w for _, w in merged)
+        needed = level * (total + block * count)
+        running, out[wave] = 0.0, np.inf
+        for s, w in merged:
+            running += w
+            if running >= needed:
+                out[wave] = s
+                break
+    return out
+
+
+def test_pooled_factor_against_direct_loops():
+    spw, now, n, level, block = 4, 3, 4, 0.9, 2.0
+    length, count = 1000, 10
+    origins = length - spw * np.arange(1, count + 1)
+    rng = np.random.default_rng(51)
+    # variables of different tails; the last one is constant (all residuals 0)
+    residuals = rng.standard_t(3, (count, now * spw, n)) * np.array([1.0, 2.0, 0.5, 0.0])
+    valid = (origins[:, None] + np.arange(now * spw) < length)[..., None]
+    _, scores, cumulative = conformal_calibration(residuals, valid, origins, spw, now)
+    got = pooled_factor(scores, cumulative, level, block)
+    pooled = direct_pooled(scores, cumulative, level, block)
+    own = conformal_factor(scores, cumulative, level, block)
+    np.testing.assert_allclose(got, np.maximum(own, pooled[:, None]), rtol=1e-12)
+    # the pool is at least the own factor everywhere, and above it somewhere
+    assert np.all(got >= own) and np.any(got > own)
+    # with all waves' scores too few for the level the factor stays infinite
+    few = pooled_factor(scores, cumulative, 0.999, block)
+    np.testing.assert_array_equal(np.isinf(few), np.isinf(conformal_factor(
+        scores, cumulative, 0.999, block)))
+
+
+def test_pooled_factor_is_the_gaussian_quantile_for_gaussian_errors(monkeypatch):
+    # Gaussian errors, many origins of unit weight: the leave-one-out scores are |Z| (times
+    # about 1 + 1 / 800), whose level quantile is the normal quantile of (1 + level) / 2
+    import ship_dmd_forecast.auto_calibration as calibration
+    monkeypatch.setattr(calibration, 'RECENCY_HALF_LIFE', np.inf)
+    spw, now, n, level = 8, 1, 5, 0.9
+    length, count = 20000, 400
+    origins = length - spw * np.arange(1, count + 1)
+    rng = np.random.default_rng(52)
+    residuals = rng.standard_normal((count, now * spw, n)) * np.arange(1, n + 1)
+    valid = np.ones((count, now * spw, 1), dtype=bool)
+    _, scores, cumulative = conformal_calibration(residuals, valid, origins, spw, now)
+    factor = pooled_factor(scores, cumulative, level, 1.0)
+    # 3200 scores per variable: the sample quantile's relative error is about 2 %; the
+    # pool of 16000 scores alone is within 1 %
+    np.testing.assert_allclose(factor, norm.ppf((1 + level) / 2), rtol=0.05)
+    pooled = direct_pooled(scores, cumulative, level, 1.0)
+    np.testing.assert_allclose(pooled, norm.ppf((1 + level) / 2), rtol=0.02)
+
+
+def test_interval_uses_the_pooled_factor():
+    rng = np.random.default_rng(53)
+    x = np.cumsum(rng.standard_normal((700, 3)), axis=0) * 0.1 + np.sin(
+        np.arange(700)[:, None] * 2 * np.pi / 16 + np.arange(3))
+    model = AutoForecaster(samples_per_wave=16, now=2).fit(x, 0.5)
+    factor = np.repeat(pooled_factor(model._scores, model._cumulative, 0.9, model._block),
+                       16, axis=0)
+    band = model._climate_band(x, 0.9)
+    lo, hi = model.interval(32, level=0.9)
+    half = np.minimum(factor * model._scale * model._state['local'], band)
+    # the band holds the forecast and its half-width is the pooled factor's, capped
+    np.testing.assert_allclose((hi - lo) / 2, half, rtol=1e-9, atol=1e-12)
