@@ -33,7 +33,7 @@ from .auto_calibration import (CALIBRATION_FRACTION, calibration_origins,
                                conformal_calibration, conformal_factor,
                                EFFECTIVE_SCORE_LEADS, local_amplitude, local_calibration,
                                local_ratio, LOCAL_WAVES, newey_west_variance, pooled_factor,
-                               RECENCY_HALF_LIFE)
+                               RECENCY_HALF_LIFE, subset_ratio)
 from .auto_climatology import (BLEND_LEADS, CLIMATE_STARTS_PER_WAVE, CLIMATE_WAVES,
                                climatological_centre, climatological_forecast,
                                climatological_half_width, largest_step, MAX_STEP_RATIO,
@@ -293,6 +293,7 @@ class AutoForecaster:
          self._cumulative) = local_calibration(residuals, valid, used[1:], ratio[1:], spw,
                                                self.now, self.level, self._block,
                                                self._climate_band(x, self.level))
+        self._scale = self._scale * subset_ratio(residuals, valid, used[1:], spw)
         self._path_scale = ratio[1:, None] ** np.repeat(self.local_exponent, spw, axis=0)
         self.error_paths = np.where(valid, residuals, np.nan)
         self.error_origins = used[1:].copy()

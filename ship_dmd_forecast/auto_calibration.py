@@ -28,6 +28,9 @@ Key decisions (each measured there):
 * The half-width factor of a variable is at least that of the normalised scores of all
   variables pooled (:func:`pooled_factor`): at short history a variable's own few scores
   understate the tail (``#short-history-pooled-factor``).
+* The scale of a lead scored at only some calibration origins (the older ones) is corrected
+  by the first wave's root mean square over all origins against over those
+  (:func:`subset_ratio`, a ratio estimator) (``#short-history-pooled-factor``).
 """
 import numpy as np
 
@@ -290,3 +293,42 @@ def pooled_factor(scores, cumulative, level, block=1.0):
         np.cumsum(np.take_along_axis(weights.reshape(now, 1, -1), order, axis=-1), axis=-1),
         level, block * np.maximum(np.sum(scaled, axis=-1), 1)[:, None])
     return np.maximum(own, pooled)
+
+
+def subset_ratio(residuals, valid, origins, samples_per_wave):
+    """
+    Ratio estimator of the scale of each lead from the origins scored there, (H, n).
+
+    A late lead is scored only at the older calibration origins, so its scale is that of a
+    subset. Every origin is scored over the first horizon wave: the ratio of the
+    recency-weighted mean square there over all origins to the same over the origins scored
+    at lead ``h`` (with the weights of lead ``h``), square-rooted, corrects the scale of lead
+    ``h`` for which origins it saw (1 in the first wave, where all are;
+    ``docs/decisions/auto.md#short-history-pooled-factor``).
+
+    Parameters
+    ----------
+    residuals : ndarray, shape (J, H, n)
+        Backtest residuals of the calibration ``origins`` (zero where not valid).
+    valid : ndarray of bool, shape (J, H, 1)
+        Where a residual exists.
+    origins : ndarray of int, shape (J,)
+        The calibration origins, descending.
+    samples_per_wave : int
+        Samples per wave (the first wave's leads).
+
+    Returns
+    -------
+    ndarray, shape (H, n)
+        The factor of the scale; 1 where a mean square is not positive.
+
+    """
+    tiny = np.finfo(float).tiny
+    spw = samples_per_wave
+    weight = recency_weights(valid, origins, spw)[..., 0]                 # (J, H)
+    square = np.mean(np.where(valid[:, :spw], residuals[:, :spw], 0.0) ** 2, axis=1)  # (J, n)
+    first = weight[:, :spw].mean(axis=1)                                  # (J,)
+    full = first @ square / max(first.sum(), tiny)                        # (n,)
+    subset = weight.T @ square / np.maximum(weight.sum(axis=0), tiny)[:, None]      # (H, n)
+    usable = (full > 0) & (subset > 0)
+    return np.where(usable, np.sqrt(full / np.where(usable, subset, 1.0)), 1.0)

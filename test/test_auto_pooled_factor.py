@@ -1,12 +1,12 @@
 # Copyright 2026 ship_dmd_forecast contributors
 # SPDX-License-Identifier: Apache-2.0
-"""The half-width factor pooled over variables: direct loops and a closed form."""
+"""Short-history calibration: the pooled factor and the subset ratio against direct loops."""
 import numpy as np
 from scipy.stats import norm
 
 from ship_dmd_forecast.auto import AutoForecaster
 from ship_dmd_forecast.auto_calibration import (conformal_calibration, conformal_factor,
-                                                pooled_factor)
+                                                pooled_factor, subset_ratio)
 
 
 def direct_pooled(scores, cumulative, level, block):
@@ -89,3 +89,37 @@ def test_interval_uses_the_pooled_factor():
     half = np.minimum(factor * model._scale * model._state['local'], band)
     # the band holds the forecast and its half-width is the pooled factor's, capped
     np.testing.assert_allclose((hi - lo) / 2, half, rtol=1e-9, atol=1e-12)
+
+
+def test_subset_ratio_against_direct_loops_and_a_closed_form(monkeypatch):
+    spw, now, n = 4, 3, 2
+    length, count = 1000, 9
+    origins = length - spw * np.arange(1, count + 1)
+    valid = (origins[:, None] + np.arange(now * spw) < length)[..., None]
+    rng = np.random.default_rng(54)
+    residuals = valid * rng.standard_normal((count, now * spw, n))
+    got = subset_ratio(residuals, valid, origins, spw)
+    # direct loops: recency weights halving every 8 waves from the newest origin at a lead
+    expected = np.empty((now * spw, n))
+    for v in range(n):
+        square = [np.mean(residuals[j, :spw, v] ** 2) for j in range(count)]
+        first = [np.mean([0.5 ** ((origins[valid[:, h, 0]].max() - origins[j]) / spw / 8.0)
+                          for h in range(spw)]) for j in range(count)]
+        full = np.dot(first, square) / np.sum(first)
+        for h in range(now * spw):
+            rows = np.flatnonzero(valid[:, h, 0])
+            w = 0.5 ** ((origins[rows].max() - origins[rows]) / spw / 8.0)
+            expected[h, v] = np.sqrt(full / (np.dot(w, np.take(square, rows)) / w.sum()))
+    np.testing.assert_allclose(got, expected, rtol=1e-12)
+    np.testing.assert_allclose(got[:spw], 1.0, rtol=1e-12)       # all origins in wave 1
+    # closed form, unit weights: errors of amplitude 2 at the newest 2 origins and 1 at the 7
+    # older ones; the last lead is scored at the older ones only, so its scale is 1 and the
+    # ratio is the root mean square over all origins
+    import ship_dmd_forecast.auto_calibration as calibration
+    amplitude = np.where(np.arange(count) < 2, 2.0, 1.0)
+    flat = valid * amplitude[:, None, None] * np.ones((count, now * spw, n))
+    monkeypatch.setattr(calibration, 'RECENCY_HALF_LIFE', np.inf)
+    ratio = subset_ratio(flat, valid, origins, spw)
+    rows = valid[:, -1, 0]
+    assert not rows[:2].any() and rows[2:].all()
+    np.testing.assert_allclose(ratio[-1], np.sqrt((2 * 4.0 + 7 * 1.0) / 9), rtol=1e-12)
