@@ -32,8 +32,8 @@ from .admd import ModalTable
 from .auto_calibration import (CALIBRATION_FRACTION, calibration_origins,
                                conformal_calibration, conformal_factor,
                                EFFECTIVE_SCORE_LEADS, local_amplitude, local_calibration,
-                               local_ratio, LOCAL_WAVES, newey_west_variance,
-                               RECENCY_HALF_LIFE)
+                               local_ratio, LOCAL_WAVES, newey_west_variance, pooled_factor,
+                               RECENCY_HALF_LIFE, subset_ratio)
 from .auto_climatology import (BLEND_LEADS, CLIMATE_STARTS_PER_WAVE, CLIMATE_WAVES,
                                climatological_centre, climatological_forecast,
                                climatological_half_width, largest_step, MAX_STEP_RATIO,
@@ -293,6 +293,7 @@ class AutoForecaster:
          self._cumulative) = local_calibration(residuals, valid, used[1:], ratio[1:], spw,
                                                self.now, self.level, self._block,
                                                self._climate_band(x, self.level))
+        self._scale = self._scale * subset_ratio(residuals, valid, used[1:], spw)
         self._path_scale = ratio[1:, None] ** np.repeat(self.local_exponent, spw, axis=0)
         self.error_paths = np.where(valid, residuals, np.nan)
         self.error_origins = used[1:].copy()
@@ -623,7 +624,7 @@ class AutoForecaster:
         And where the cap binds (the band is the climatological one), (steps, n) of bool.
         """
         band = self._climate_band(self._fitted()['x'], level)[:steps]   # first: fitted?
-        factor = conformal_factor(self._scores, self._cumulative, level, self._block)
+        factor = pooled_factor(self._scores, self._cumulative, level, self._block)
         factor = np.repeat(factor, self.samples_per_wave, axis=0)[:steps]
         scale = self._scale[:steps] * self._fitted()['local'][:steps]
         with np.errstate(invalid='ignore'):          # inf * 0 (a constant channel): inf

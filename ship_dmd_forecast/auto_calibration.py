@@ -25,6 +25,12 @@ Key decisions (each measured there):
   the last :data:`LOCAL_WAVES` waves from their mean relative to its mean square over the
   calibration origins, raised per variable to the exponent of :data:`LOCAL_EXPONENTS` with
   the lowest backtest interval score, in the first horizon wave (``#local-amplitude``).
+* The half-width factor of a variable is at least that of the normalised scores of all
+  variables pooled (:func:`pooled_factor`): at short history a variable's own few scores
+  understate the tail (``#short-history-pooled-factor``).
+* The scale of a lead scored at only some calibration origins (the older ones) is corrected
+  by the first wave's root mean square over all origins against over those
+  (:func:`subset_ratio`, a ratio estimator) (``#short-history-pooled-factor``).
 """
 import numpy as np
 
@@ -247,3 +253,82 @@ def conformal_factor(scores, cumulative, level, block=1.0):
     usable = index < scores.shape[-1]
     return np.where(usable, np.take_along_axis(
         scores, np.minimum(index, scores.shape[-1] - 1)[..., None], axis=-1)[..., 0], np.inf)
+
+
+def pooled_factor(scores, cumulative, level, block=1.0):
+    """
+    Half-width factor per wave and variable, (now, n): at least the variables' pooled one.
+
+    The larger of the variable's own :func:`conformal_factor` and that of the normalised
+    scores of all variables with a scale pooled per wave (a constant channel, all scores 0,
+    is left out), where the new forecast counts as ``block`` scores per pooled variable, as
+    in each variable's own rank. The scores are normalised, so the pool shares their tail;
+    at short history a variable's own few scores understate it
+    (``docs/decisions/auto.md#short-history-pooled-factor``). Inf where the own factor is.
+
+    Parameters
+    ----------
+    scores, cumulative : ndarray, shape (now, n, N)
+        Sorted scores per wave and variable and their cumulative weights
+        (:func:`conformal_calibration`).
+    level : float
+        Nominal coverage in (0, 1).
+    block : float
+        Scores of the newest origin's weight that the new forecast counts as, per variable.
+
+    Returns
+    -------
+    ndarray, shape (now, n)
+        The half-width factor, in units of the scale.
+
+    """
+    own = conformal_factor(scores, cumulative, level, block)
+    now = scores.shape[0]
+    scaled = np.any(np.isfinite(scores) & (scores > 0), axis=-1)        # (now, n)
+    weights = np.diff(cumulative, axis=-1, prepend=0.0) * scaled[..., None]
+    flat = scores.reshape(now, 1, -1)
+    order = np.argsort(flat, axis=-1, kind='stable')
+    pooled = conformal_factor(
+        np.take_along_axis(flat, order, axis=-1),
+        np.cumsum(np.take_along_axis(weights.reshape(now, 1, -1), order, axis=-1), axis=-1),
+        level, block * np.maximum(np.sum(scaled, axis=-1), 1)[:, None])
+    return np.maximum(own, pooled)
+
+
+def subset_ratio(residuals, valid, origins, samples_per_wave):
+    """
+    Ratio estimator of the scale of each lead from the origins scored there, (H, n).
+
+    A late lead is scored only at the older calibration origins, so its scale is that of a
+    subset. Every origin is scored over the first horizon wave: the ratio of the
+    recency-weighted mean square there over all origins to the same over the origins scored
+    at lead ``h`` (with the weights of lead ``h``), square-rooted, corrects the scale of lead
+    ``h`` for which origins it saw (1 in the first wave, where all are;
+    ``docs/decisions/auto.md#short-history-pooled-factor``).
+
+    Parameters
+    ----------
+    residuals : ndarray, shape (J, H, n)
+        Backtest residuals of the calibration ``origins`` (zero where not valid).
+    valid : ndarray of bool, shape (J, H, 1)
+        Where a residual exists.
+    origins : ndarray of int, shape (J,)
+        The calibration origins, descending.
+    samples_per_wave : int
+        Samples per wave (the first wave's leads).
+
+    Returns
+    -------
+    ndarray, shape (H, n)
+        The factor of the scale; 1 where a mean square is not positive.
+
+    """
+    tiny = np.finfo(float).tiny
+    spw = samples_per_wave
+    weight = recency_weights(valid, origins, spw)[..., 0]                 # (J, H)
+    square = np.mean(np.where(valid[:, :spw], residuals[:, :spw], 0.0) ** 2, axis=1)  # (J, n)
+    first = weight[:, :spw].mean(axis=1)                                  # (J,)
+    full = first @ square / max(first.sum(), tiny)                        # (n,)
+    subset = weight.T @ square / np.maximum(weight.sum(axis=0), tiny)[:, None]      # (H, n)
+    usable = (full > 0) & (subset > 0)
+    return np.where(usable, np.sqrt(full / np.where(usable, subset, 1.0)), 1.0)
