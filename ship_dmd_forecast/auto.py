@@ -659,7 +659,8 @@ class AutoForecaster:
         Each path is the point forecast plus a Gaussian multiplier bootstrap of the
         recency-weighted backtest error paths of the forecaster (all variables jointly, from
         the calibration origins whose errors cover ``steps`` leads; the history's own
-        climatological error paths where fewer than 3 do), scaled per lead and variable so
+        climatological error paths where fewer than 3 do), times the first-wave error scale
+        of one of those origins (a Gaussian scale mixture), scaled per lead and variable so
         that the pointwise 5-95 % quantiles are ``interval(steps, level=0.9)``
         (``docs/decisions/auto.md#scenario-paths``).
 
@@ -694,7 +695,7 @@ class AutoForecaster:
                              f'got {seed!r}') from error
         centre, half = self._band(steps, 0.9)
         errors, weights = self._error_library(steps)
-        return scenario_paths(centre, half, errors, weights, count, rng)
+        return scenario_paths(centre, half, errors, weights, count, rng, self.samples_per_wave)
 
     def _error_library(self, steps):
         """Complete error paths over ``steps`` leads and their recency weights."""

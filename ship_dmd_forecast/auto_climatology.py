@@ -26,10 +26,12 @@ Key decisions (each measured there):
   :data:`BLEND_LEADS` leads on either side; a final slew limit keeps every forecast step
   within :data:`MAX_STEP_RATIO` times the largest step of the last :data:`STEP_WAVES` waves.
 * Scenario paths are the point forecast plus a Gaussian multiplier bootstrap of the
-  recency-weighted backtest error paths (joint over leads and variables), scaled per lead so
-  their 5-95 % quantiles are the 90 % interval.
+  recency-weighted backtest error paths (joint over leads and variables), each multiplied by
+  the first-wave scale of one backtest origin's errors (a Gaussian scale mixture: calm and
+  rough windows), scaled per lead so their 5-95 % quantiles are the 90 % interval.
 """
 import numpy as np
+from scipy.special import ndtr, ndtri
 
 #: Largest forecast step, in units of the largest step of the recent history.
 MAX_STEP_RATIO = 3.0
@@ -174,9 +176,42 @@ def climatological_centre(forecast, climate, capped, half_width):
                     forecast)
 
 
-def scenario_paths(forecast, half_width, errors, weights, count, rng):
+def mixture_quantile(scales, weights, level):
     """
-    Joint forecast paths: the forecast plus a Gaussian multiplier bootstrap of error paths.
+    Return the symmetric ``level`` quantiles of Gaussian scale mixtures.
+
+    Parameters
+    ----------
+    scales : ndarray, shape (J, m)
+        Non-negative standard deviations of the centred normal components of ``m`` mixtures.
+    weights : ndarray, shape (J,)
+        The components' probabilities (non-negative, summing to 1), shared by the mixtures.
+    level : float
+        Central probability in (0, 1).
+
+    Returns
+    -------
+    ndarray, shape (m,)
+        ``q`` with ``sum_j weights_j (2 Phi(q / scales_j) - 1) = level`` (a component of
+        scale 0 is a point mass at 0), by bisection to double precision; ``nan`` where that
+        mass is ``level`` or more.
+
+    """
+    positive = scales > 0
+    safe = np.where(positive, scales, 1.0)
+    # at the normal quantile times the largest scale every component holds at least level
+    low, high = np.zeros(scales.shape[1]), ndtri((1 + level) / 2) * scales.max(axis=0)
+    for _ in range(53):                 # halves the bracket to its double-precision spacing
+        middle = (low + high) / 2
+        inside = np.where(positive, 2 * ndtr(middle / safe) - 1, 1.0)
+        below = weights @ inside < level
+        low, high = np.where(below, middle, low), np.where(below, high, middle)
+    return np.where(weights @ ~positive >= level, np.nan, (low + high) / 2)
+
+
+def scenario_paths(forecast, half_width, errors, weights, count, rng, scale_leads):
+    """
+    Joint forecast paths: a Gaussian scale mixture from the error paths.
 
     Parameters
     ----------
@@ -190,15 +225,21 @@ def scenario_paths(forecast, half_width, errors, weights, count, rng):
         Number of paths.
     rng : numpy.random.Generator
         The random source.
+    scale_leads : int
+        Leads (samples) from the origin over which an error path's own scale is measured
+        (the forecaster passes one wave).
 
     Returns
     -------
     ndarray, shape (count, H, n)
-        ``forecast + half_width / 1.645 * sum_j g_j sqrt(w_j / W) z_j`` with ``z_j`` the error
-        paths divided by their weighted root mean square per lead and variable and ``g``
-        independent standard normal multipliers: every path is a Gaussian process whose
-        covariance over leads and variables is the weighted second moment of the error
-        paths, and whose 5-95 % quantiles are the band.
+        ``forecast + half_width / q * s_J * sum_j g_j sqrt(w_j / W) z_j`` with ``z_j`` the
+        error paths divided by their weighted root mean square per lead and variable, ``g``
+        independent standard normal multipliers, ``J`` one path drawn with probability
+        ``w_J / W`` per scenario and ``s_J`` its root mean square over the first
+        ``scale_leads`` leads per variable (weighted mean square 1): a Gaussian process whose
+        covariance over leads is the weighted second moment of the error paths, times the
+        scale of one origin's errors. ``q`` is the 0.9 quantile of that scale mixture of
+        normals (:func:`mixture_quantile`), so the 5-95 % quantiles are the band.
 
     """
     share = weights / weights.sum()
@@ -206,4 +247,11 @@ def scenario_paths(forecast, half_width, errors, weights, count, rng):
     normalised = errors / np.where(rms > 0, rms, 1.0)
     multipliers = rng.standard_normal((count, len(share))) * np.sqrt(share)
     deviation = np.einsum('kj,jhn->khn', multipliers, normalised)
-    return forecast + deviation * (half_width / NORMAL_95)
+    own = np.sqrt(np.mean(normalised[:, :scale_leads] ** 2, axis=1))
+    scale = own / np.sqrt(share @ own ** 2).clip(min=np.finfo(float).tiny)
+    quantile = mixture_quantile(scale, share, 0.9)
+    # a variable without errors, or mostly without: the Gaussian of the band's width
+    gaussian = ~np.isfinite(quantile)
+    scale[:, gaussian], quantile[gaussian] = 1.0, NORMAL_95
+    drawn = scale[rng.choice(len(share), count, p=share)]
+    return forecast + deviation * drawn[:, None, :] * (half_width / quantile)

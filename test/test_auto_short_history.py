@@ -1,11 +1,14 @@
 # Copyright 2026 ship_dmd_forecast contributors
 # SPDX-License-Identifier: Apache-2.0
 """AutoForecaster for a controller: joint scenario paths, continuity, climatological bands."""
+import math
+
 import numpy as np
 import pytest
 
 from ship_dmd_forecast.auto import AutoForecaster
-from ship_dmd_forecast.auto_climatology import CLIMATE_STARTS_PER_WAVE
+from ship_dmd_forecast.auto_climatology import (CLIMATE_STARTS_PER_WAVE, mixture_quantile,
+                                                scenario_paths)
 
 DT = 0.5
 SPW = 16
@@ -89,6 +92,54 @@ def test_sample_path_correlations_are_those_of_the_backtest_errors(fitted):
     assert np.max(np.abs(observed - expected)) <= 0.1
     # the correlation across leads is far from independence: the paths are joint
     assert expected[2 * 10, 2 * 11] > 0.5
+
+
+def test_mixture_quantile_against_closed_form_and_monte_carlo():
+    # one scale: the normal quantile, 1.6448536 s (closed form); columns are separate mixtures
+    np.testing.assert_allclose(mixture_quantile(np.array([[2.0, 0.5]]), np.array([1.0]), 0.9),
+                               [2 * 1.6448536269514722, 0.5 * 1.6448536269514722], rtol=1e-12)
+    scales, weights = np.array([0.3, 1.0, 2.5]), np.array([0.5, 0.3, 0.2])
+    q = mixture_quantile(scales[:, None], weights, 0.9)[0]
+    # the defining equation, with math.erf: P(|X| <= q) = sum_j w_j erf(q / (s_j sqrt 2))
+    assert sum(w * math.erf(q / (s * math.sqrt(2))) for s, w in zip(scales, weights)) == \
+        pytest.approx(0.9, abs=1e-12)
+    # a large Monte Carlo of the mixture
+    rng = np.random.default_rng(5)
+    x = scales[rng.choice(3, 2_000_000, p=weights)] * rng.standard_normal(2_000_000)
+    assert q == pytest.approx(np.quantile(np.abs(x), 0.9), rel=0.01)
+    # a point mass at 0 of 0.2: the remaining 0.8 must hold 0.7; of 0.9: no quantile
+    q = mixture_quantile(np.array([[0.0, 0.0], [1.0, 1.0]]), np.array([0.2, 0.8]), 0.9)
+    assert 0.8 * math.erf(q[0] / math.sqrt(2)) == pytest.approx(0.7, abs=1e-12)
+    assert np.isnan(mixture_quantile(np.array([[0.0], [1.0]]), np.array([0.9, 0.1]), 0.9))
+
+
+def test_scenario_paths_are_a_scale_mixture_of_calm_and_rough_windows():
+    # error paths of one period (16 leads) at two amplitudes, 8 calm (0.3) and 4 rough (1.7)
+    # origins, in sine/cosine pairs: their mean square is the same at every lead, each
+    # origin's own first-wave scale is its amplitude over the root mean square amplitude
+    leads = np.arange(48)
+    phase = np.tile([0.0, np.pi / 2], 6) + np.repeat(np.arange(6), 2)
+    amplitude = np.where(np.arange(12) < 8, 0.3, 1.7)
+    errors = (amplitude[:, None] * np.sin(2 * np.pi * leads / 16 + phase[:, None]))[..., None]
+    errors = np.concatenate([errors, np.zeros_like(errors)], axis=2)     # a variable exact
+    forecast = np.zeros((48, 2)) + [1.0, -2.0]
+    half = np.full((48, 2), 0.5)
+    paths = scenario_paths(forecast, half, errors, np.ones(12), 40000,
+                           np.random.default_rng(3), 16)
+    assert paths.shape == (40000, 48, 2) and np.all(np.isfinite(paths))
+    np.testing.assert_array_equal(paths[..., 1], -2.0)
+    q05, q95 = np.quantile(paths[..., 0], [0.05, 0.95], axis=0)
+    np.testing.assert_allclose(q95 - 1.0, 0.5, atol=0.03)
+    np.testing.assert_allclose(q05 - 1.0, -0.5, atol=0.03)
+    # closed form: a scenario is c s_J G, G a sinusoid of the period with standard normal
+    # value at every lead, so its mean square over one period is (c s_J)^2 E, E ~ Exp(1), and
+    # P(mean square < t) = sum_j (1 - exp(-t / (c s_j)^2)) / 12 with c = 0.5 / q
+    scale = amplitude / np.sqrt(np.mean(amplitude ** 2))
+    c = 0.5 / mixture_quantile(scale[:, None], np.full(12, 1 / 12), 0.9)[0]
+    square = np.mean((paths[:, :16, 0] - 1.0) ** 2, axis=1)
+    for t in [0.005, 0.02, 0.05, 0.2, 0.5]:
+        expected = np.mean(1 - np.exp(-t / (c * scale) ** 2))
+        assert np.mean(square < t) == pytest.approx(expected, abs=0.01), t
 
 
 def with_drift(length, seed):
