@@ -12,10 +12,12 @@ all backtest origins alike) is scored on the same origins in the same run:
   ``--waves`` waves before each. Prints the median NRMSE (mean over variables) at NOW 1 / 2 /
   4 over origins 8-24 and 26-64 waves after, and the share of the wave-variable cells that
   the selection gives to a candidate with a training window (a shorter history) per origin
-  group.
+  group; in the per-origin line a ``c`` marks a fit that cut its history at a detected change
+  (``AutoForecaster.cut``).
 * ``--stationary PATH``: ``--windows`` held-out windows of the record's second half (seed
   ``--seed``), auto fed the configuration's ``history_waves`` (256 for 5415M, 64 for KCS):
-  median NRMSE at NOW 1 / 2 / 4 and coverage of the 90 % band.
+  median NRMSE at NOW 1 / 2 / 4, coverage of the 90 % band and the share of the windows
+  whose fit cut its history at a detected change (false alarms).
 
 Usage: ``python bench/bench_adaptation.py [--change BEFORE AFTER ...] [--stationary PATH
 ...] [--half-lives inf 32] [--waves 256] [--windows 40] [--seed 3] [--sets default long]``.
@@ -84,7 +86,7 @@ def score(model, half_life, x, dt, truth):
                 if candidate.training_waves is not None]
     return ([float(nrmse(forecast[:k * spw], truth[:k * spw]).mean()) for k in NOWS],
             float(((truth >= lo) & (truth <= hi)).mean()),
-            float(np.isin(model.selected, windowed).mean()))
+            float(np.isin(model.selected, windowed).mean()), getattr(model, 'cut', 0) > 0)
 
 
 def fmt(vector):
@@ -123,8 +125,9 @@ def run_change(before, after, options):
                             [fmt(np.median([r[0] for k, r in zip(offsets, since)
                                             if (k <= EARLY) == early], axis=0)) + ' | '
                              for early in (True, False)]) + ' |')
-        share = ' '.join(f'{k}:{r[2]:.2f}' for k, r in zip(offsets, results))
-        rows.append(f'|  | shorter-history share per origin [waves after: share] | '
+        share = ' '.join(f'{k}:{r[2]:.2f}' + 'c' * r[3] for k, r in zip(offsets, results))
+        rows.append(f'|  | shorter-history share per origin [waves after: share; c: cut '
+                    'at a detected change] | '
                     f'{key[1]:g} | {share} | | | |')
     return rows
 
@@ -154,7 +157,8 @@ def run_stationary(path, options):
         rows.append(f'| {path.name} ({len(origins)} windows, {waves} waves) | {key[0]} | '
                     f'{key[1]:g} | {fmt(np.median(nrmse, axis=0))} | {paired} | '
                     f'{np.mean([r[1] for r in results]):.3f} | '
-                    f'{np.mean([r[2] for r in results]):.2f} |')
+                    f'{np.mean([r[2] for r in results]):.2f} | '
+                    f'{np.mean([r[3] for r in results]):.2f} |')
     return rows
 
 
@@ -185,8 +189,9 @@ def main():
         print(f'\nstationary records: held-out windows of the second half, seed '
               f'{options.seed}\n')
         print('| record | set | half-life | NRMSE NOW 1 / 2 / 4 | mean paired difference to '
-              'the first row | 90 % coverage | shorter-history share |')
-        print('|---|---|---|---|---|---|---|')
+              'the first row | 90 % coverage | shorter-history share | share cut at a '
+              'detected change |')
+        print('|---|---|---|---|---|---|---|---|')
         for path in options.stationary:
             print(*run_stationary(path, options), sep='\n', flush=True)
 

@@ -20,8 +20,9 @@ The parts live in :mod:`ship_dmd_forecast.auto_selection` (candidates, backtests
 and combination), :mod:`ship_dmd_forecast.auto_calibration` (conformal intervals, recency
 weights, Newey-West), :mod:`ship_dmd_forecast.auto_climatology` (blending, the climatological
 forecast and band, scenario paths) and :mod:`ship_dmd_forecast.auto_damping` (bounded
-forecasts). Every decision, with its measurement and command, is in
-``docs/decisions/auto.md``, under the anchor the code cites (``#candidates``,
+forecasts); :mod:`ship_dmd_forecast.auto_change` detects a change of dynamics, after
+which the fit keeps only the history since it. Every decision, with its measurement and
+command, is in ``docs/decisions/auto.md``, under the anchor the code cites (``#candidates``,
 ``#incumbent``, ``#selection``, ``#ill-posed-fits``, ``#intervals``, ``#local-amplitude``,
 ``#short-history``, ``#scenario-paths``, ...). The same history gives the same forecast bit
 for bit.
@@ -34,6 +35,7 @@ from .auto_calibration import (CALIBRATION_FRACTION, calibration_origins,
                                EFFECTIVE_SCORE_LEADS, local_amplitude, local_calibration,
                                local_ratio, LOCAL_WAVES, newey_west_variance,
                                RECENCY_HALF_LIFE)
+from .auto_change import change_origin, origin_losses
 from .auto_climatology import (BLEND_LEADS, CLIMATE_STARTS_PER_WAVE, CLIMATE_WAVES,
                                climatological_centre, climatological_forecast,
                                climatological_half_width, largest_step, MAX_STEP_RATIO,
@@ -82,6 +84,10 @@ class AutoForecaster:
         Number of leading candidates whose inverse-MSE combination is the incumbent
         (default :data:`DEFAULT_COMBINE`; 0 or 1: no combination, the first candidate is
         the incumbent).
+    detect_changes : bool, optional
+        After a change of dynamics detected on the backtests
+        (:func:`ship_dmd_forecast.auto_change.change_origin`), fit on the history since it
+        (default True).
 
     Attributes
     ----------
@@ -128,11 +134,18 @@ class AutoForecaster:
         After :meth:`fit`: per horizon wave and variable, the power of the local amplitude
         ratio (:func:`ship_dmd_forecast.auto_calibration.local_ratio`) that scales the band
         (0: the band does not follow the local amplitude; always so after the first wave).
+    change : int or None
+        After :meth:`fit`: the first backtest origin [samples] after a detected change of
+        dynamics, else None.
+    cut : int
+        After :meth:`fit`: leading samples dropped at that change (0: none, also when fewer
+        than :attr:`minimum_samples` follow it); the fit's other attributes (``origins``,
+        ...) count from the cut, and :meth:`refit` drops as many.
 
     """
 
     def __init__(self, samples_per_wave=32, now=4, candidates=None, level=0.9, shrink=False,
-                 margin=DEFAULT_MARGIN, combine=DEFAULT_COMBINE):
+                 margin=DEFAULT_MARGIN, combine=DEFAULT_COMBINE, detect_changes=True):
         self.samples_per_wave = check_int('samples_per_wave', samples_per_wave, 2)
         self.now = check_int('now', now, 1)
         self.candidates = tuple(DEFAULT_CANDIDATES if candidates is None else candidates)
@@ -146,6 +159,7 @@ class AutoForecaster:
                 raise ValueError(f'training_waves must be positive or None: {candidate}')
         self.level = self._check_level(level)
         self.shrink = bool(shrink)
+        self.detect_changes = bool(detect_changes)
         if isinstance(margin, bool) or not np.isscalar(margin) or not margin >= 0:
             raise ValueError(f'margin must be a number >= 0, got {margin!r}')
         self.margin = float(margin)
@@ -178,6 +192,8 @@ class AutoForecaster:
         self.error_paths = None
         self.error_origins = None
         self.local_exponent = None
+        self.change = None
+        self.cut = 0
         self._local_reference = None
         self._path_scale = None
         self._alpha = None
@@ -227,6 +243,19 @@ class AutoForecaster:
 
         """
         x = self._validated(snapshots, dt)
+        self._fit(x, dt)
+        # after a change of dynamics, fit again on the history since it, if long enough
+        # (docs/decisions/skill-v3.md#change-detector)
+        change = self.change
+        cut = 0 if change is None else change - self.history - 1
+        cut = cut if 0 < cut <= x.shape[0] - self.minimum_samples else 0
+        if cut:
+            self._fit(x[cut:], dt)
+        self.change, self.cut = change, cut
+        return self
+
+    def _fit(self, x, dt):
+        """Fit, backtest and calibrate on the validated history ``x``; see :meth:`fit`."""
         self._climate_cache = {}
         length, n = x.shape
         spw, steps = self.samples_per_wave, self.steps
@@ -407,6 +436,7 @@ class AutoForecaster:
         """Validate snapshots that continue the fitted variables."""
         state = self._fitted()
         x = self._validated(snapshots, dt)
+        x = x[min(self.cut, x.shape[0] - self.minimum_samples):]     # the fit's cut
         n = x.shape[1]
         if n != state['x'].shape[1]:
             raise ValueError(f'got {n} variables, the last fit had '
@@ -518,6 +548,8 @@ class AutoForecaster:
         self.selected, self.backtest_error, self.standard_error = select_per_wave(
             errors, origins, length, self.samples_per_wave, self.now, len(self.candidates),
             self._incumbent, self.margin, ill_posed)
+        self.change = change_origin(origin_losses(errors[self._incumbent], errors[len(
+            self.candidates)], self.samples_per_wave), origins) if self.detect_changes else None
 
     def _describe(self, wave):
         chosen = self.selected[wave]

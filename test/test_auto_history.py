@@ -58,7 +58,7 @@ def test_shorter_history_wins_again_after_a_change_of_sea(monkeypatch):
     """
     before = sea(300, 32.0, (0.5, 1.0), 1)
     after = sea(100, 22.0, (-1.0, 0.3), 2)           # another peak period and coupling
-    model = AutoForecaster(SPW, now=4)
+    model = AutoForecaster(SPW, now=4, detect_changes=False)     # recency alone
     short = [c for c, candidate in enumerate(model.candidates)
              if candidate.training_waves is not None]
     stationary = before[:256 * SPW + model.history]
