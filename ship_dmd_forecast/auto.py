@@ -35,7 +35,7 @@ from .auto_calibration import (CALIBRATION_FRACTION, calibration_origins,
                                EFFECTIVE_SCORE_LEADS, local_amplitude, local_calibration,
                                local_ratio, LOCAL_WAVES, newey_west_variance,
                                RECENCY_HALF_LIFE)
-from .auto_change import change_origin, origin_losses
+from .auto_change import change_origin, cut_wins, origin_losses
 from .auto_climatology import (BLEND_LEADS, CLIMATE_STARTS_PER_WAVE, CLIMATE_WAVES,
                                climatological_centre, climatological_forecast,
                                climatological_half_width, largest_step, MAX_STEP_RATIO,
@@ -250,7 +250,11 @@ class AutoForecaster:
         cut = 0 if change is None else change - self.history - 1
         cut = cut if 0 < cut <= x.shape[0] - self.minimum_samples else 0
         if cut:
+            full = dict(self.__dict__)
             self._fit(x[cut:], dt)
+            if not cut_wins(full['_losses'], self._losses, cut):
+                self.__dict__.update(full)          # the whole history's fit stays
+                cut = 0
         self.change, self.cut = change, cut
         return self
 
@@ -548,6 +552,8 @@ class AutoForecaster:
         self.selected, self.backtest_error, self.standard_error = select_per_wave(
             errors, origins, length, self.samples_per_wave, self.now, len(self.candidates),
             self._incumbent, self.margin, ill_posed)
+        ours = errors[self._incumbent]                  # and its own loss, for cut_wins
+        self._losses = (origins, origin_losses(ours, np.ones_like(ours), self.samples_per_wave))
         self.change = change_origin(origin_losses(errors[self._incumbent], errors[len(
             self.candidates)], self.samples_per_wave), origins) if self.detect_changes else None
 

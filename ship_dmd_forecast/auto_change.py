@@ -11,7 +11,8 @@ deviation of the losses about their segments' means. Relative to the naive forec
 change of scale alone (Hs) leaves the loss where it was, and a change of dynamics (course,
 period) raises it.
 :class:`ship_dmd_forecast.auto.AutoForecaster` then fits again on the history since the change
-(``docs/decisions/skill-v3.md#change-detector``).
+and keeps that fit where its backtests beat the whole history's on the same origins
+(:func:`cut_wins`; ``docs/decisions/skill-v3.md#change-detector``).
 """
 import numpy as np
 
@@ -113,3 +114,28 @@ def change_origin(losses, origins):
         return None
     k = int(np.argmax(np.where(alarm, statistic, -np.inf)))
     return int(origins[k - 1])
+
+
+def cut_wins(full, cut_fit, cut):
+    """
+    Return whether the fit on the history since a change beats the whole history's fit.
+
+    Parameters
+    ----------
+    full, cut_fit : tuple of ndarray
+        Per fit its backtest origins [samples] (descending, in its own history) and the
+        incumbent's one-wave log loss there (:func:`origin_losses` against 1: the log sum of
+        squared errors).
+    cut : int
+        Leading samples the cut fit's history drops.
+
+    Returns
+    -------
+    bool
+        True where the cut fit's mean loss over its origins is below the whole fit's over
+        the same origins.
+
+    """
+    origins, losses = full
+    common = np.isin(origins, cut_fit[0] + cut)
+    return bool(np.any(common)) and cut_fit[1].mean() < losses[common].mean()

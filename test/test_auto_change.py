@@ -6,7 +6,7 @@ from scipy.signal import lfilter
 
 from ship_dmd_forecast.auto import AutoForecaster
 from ship_dmd_forecast.auto_change import (BANDWIDTH, change_origin, change_statistic,
-                                           CHANGE_THRESHOLD, MIN_OLDER, MIN_RECENT)
+                                           CHANGE_THRESHOLD, cut_wins, MIN_OLDER, MIN_RECENT)
 
 SPW = 32
 
@@ -94,3 +94,12 @@ def test_detector_finds_a_known_change_and_fits_after_it():
                                    rtol=1e-8, atol=1e-10)
         stationary = model.fit(before[:256 * SPW + model.history], 0.5)
         assert stationary.change is None and stationary.cut == 0
+
+
+def test_cut_wins_compares_the_same_origins():
+    """The cut fit's mean loss against the whole fit's on the origins both backtest."""
+    full = (np.array([900, 800, 700, 600, 500]), np.array([1.0, 2.0, 3.0, 0.0, 0.0]))
+    # the cut fit dropped 450 samples: its origins 450, 350 are the whole fit's 900, 800
+    assert cut_wins(full, (np.array([450, 350]), np.array([1.4, 1.4])), 450)
+    assert not cut_wins(full, (np.array([450, 350]), np.array([1.6, 1.6])), 450)
+    assert not cut_wins(full, (np.array([40]), np.array([-9.0])), 450)      # none in common
