@@ -129,7 +129,8 @@ def climatological_forecast(x, origins, steps, drifting, window):
     walk = np.repeat(last[:, None], steps, axis=1)
     if np.all(drifting):
         return walk
-    segments, inside, counts = _recent(x, origins, window)
+    stationary = ~np.asarray(drifting, dtype=bool)    # the autocorrelation of these only
+    segments, inside, counts = _recent(x[:, stationary], origins, window)
     means = segments.sum(axis=1) / counts[:, None]
     centred = np.where(inside, segments - means[:, None], 0.0)
     size = 1 << int(np.ceil(np.log2(2 * segments.shape[1])))
@@ -137,7 +138,35 @@ def climatological_forecast(x, origins, steps, drifting, window):
     covariance = np.fft.irfft(np.abs(spectrum) ** 2, n=size, axis=1)[:, :steps + 1]
     zero = covariance[:, :1]
     correlation = np.clip(covariance[:, 1:] / np.where(zero > 0, zero, 1.0), -1.0, 1.0)
-    return np.where(drifting, walk, means[:, None] + correlation * (last - means)[:, None])
+    walk[..., stationary] = (means[:, None] + correlation
+                             * (last[:, stationary] - means)[:, None])
+    return walk
+
+
+def linear_quantile(values, level):
+    """
+    Return the ``level`` quantile of ``values`` along the last axis, as ``np.quantile``.
+
+    The default (``'linear'``, Hyndman and Fan's definition 7) quantile: the order
+    statistics ``k = floor((S - 1) level)`` and ``k + 1`` of the ``S`` values, interpolated
+    with weight ``g = (S - 1) level - k`` as ``a + (b - a) g`` (from the upper one,
+    ``b - (b - a) (1 - g)``, where ``g >= 0.5``), so that the result is the one of
+    ``np.quantile(values, level, axis=-1)`` bit for bit for finite values. One selection
+    (``np.partition``) per lane, contiguous along the last axis, instead of
+    ``np.quantile``'s move of the axis to the front and selection of four order statistics.
+    """
+    values = np.ascontiguousarray(values)
+    count = values.shape[-1]
+    virtual = (count - 1) * level
+    lower = min(int(np.floor(virtual)), count - 1)
+    weight = virtual - lower
+    ordered = np.partition(values, lower, axis=-1)
+    below = ordered[..., lower]
+    above = ordered[..., lower + 1:].min(axis=-1) if lower + 1 < count else below
+    difference = above - below
+    if weight >= 0.5:
+        return above - difference * (1 - weight)
+    return below + difference * weight
 
 
 def climatological_half_width(x, steps, drifting, level, window, start_stride=1):
@@ -150,16 +179,21 @@ def climatological_half_width(x, steps, drifting, level, window, start_stride=1)
     the window allows, counted back from the newest.
     """
     x = x[-window:]
-    half = np.broadcast_to(np.quantile(np.abs(x - x.mean(axis=0)), level, axis=0),
+    half = np.broadcast_to(linear_quantile(np.abs(x - x.mean(axis=0)).T, level),
                            (steps, x.shape[1])).copy()
     if np.any(drifting):
         starts = np.arange(max(1, x.shape[0] - steps) - 1, -1, -start_stride)[::-1]
-        lead = np.minimum(np.arange(1, steps + 1), x.shape[0] - 1)
-        # the drifting columns only, each contiguous over time: the quantile is the cost
+        reach = min(steps, x.shape[0] - 1)         # longer leads: the change over the window
+        # the drifting columns only, each contiguous over time; moved[d, h - 1, j] is
+        # positions[d, starts[j] + h], h = 1..reach, a strided view, not a gather
         positions = np.ascontiguousarray(x[:, drifting].T)                      # (d, T)
-        moved = positions[:, starts[None, :] + lead[:, None]]                   # (d, H, S)
-        changes = np.abs(moved - positions[:, None, starts])
-        half[:, drifting] = np.quantile(changes, level, axis=2).T
+        windows = np.lib.stride_tricks.sliding_window_view(
+            positions[:, starts[0]:], starts[-1] - starts[0] + 1, axis=1)
+        moved = windows[:, 1:reach + 1, ::start_stride]                         # (d, L, S)
+        changes = np.empty(moved.shape)
+        np.abs(np.subtract(moved, positions[:, None, starts], out=changes), out=changes)
+        lead = np.minimum(np.arange(steps), reach - 1)
+        half[:, drifting] = linear_quantile(changes, level)[:, lead].T
     return half
 
 
@@ -205,5 +239,8 @@ def scenario_paths(forecast, half_width, errors, weights, count, rng):
     rms = np.sqrt(np.einsum('j,jhn->hn', share, errors ** 2))
     normalised = errors / np.where(rms > 0, rms, 1.0)
     multipliers = rng.standard_normal((count, len(share))) * np.sqrt(share)
-    deviation = np.einsum('kj,jhn->khn', multipliers, normalised)
-    return forecast + deviation * (half_width / NORMAL_95)
+    # one matrix product (BLAS) over the paths j; in place: the paths are the largest array
+    paths = (multipliers @ normalised.reshape(len(share), -1)).reshape((count,) + forecast.shape)
+    paths *= half_width / NORMAL_95
+    paths += forecast
+    return paths

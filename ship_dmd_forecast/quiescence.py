@@ -388,9 +388,11 @@ def recalibrate(result, transform, confidence):
     p_complete = np.asarray(transform(result.p_complete), dtype=float)
     if p_complete.shape != result.p_complete.shape:
         raise ValueError('transform must keep the shape of p_complete')
-    p_within = result.p_within.copy()
-    for start, p in enumerate(p_complete):
-        p_within[start:start + result.n_op] = np.maximum(p_within[start:start + result.n_op], p)
+    # lead k is held by the windows that start at k - n_op + 1 .. k: their largest p
+    edge = np.full(result.n_op - 1, -np.inf)
+    held = np.lib.stride_tricks.sliding_window_view(
+        np.concatenate([edge, p_complete, edge]), result.n_op).max(axis=1)
+    p_within = np.maximum(result.p_within, held)
     return dataclasses.replace(result, p_complete=p_complete, p_within=p_within,
                                p_window=max(result.p_window, float(p_complete.max())),
                                **_light(p_complete, result.dt, confidence))
