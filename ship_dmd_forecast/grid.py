@@ -248,10 +248,16 @@ class GridResampler:
         self.kinds = tuple(self.topics)
         self.te_variable = te_variable
         self._te_extractor = None
+        self._te_column = None          # T_e's variable in its kind's state columns, if there
         self.estimator = estimator
         if te_variable is not None:
             te_var = resolve([te_variable])[0]
             self._te_extractor = KindExtractor(te_var.kind, [te_var])
+            topic = self.topics.get(te_var.kind)
+            if topic is not None and te_var.name in topic.extractor.names:
+                # the state's extractor checks a superset of its fields with the same limits
+                # and gives its value: no second extraction per message
+                self._te_column = topic.extractor.names.index(te_var.name)
             if self.estimator is None:
                 self.estimator = EncounterPeriodEstimator()
         self.ring = GridRing(capacity, self.n)
@@ -357,7 +363,8 @@ class GridResampler:
             self.rejected['malformed'] += 1
             return 'malformed'
         te_value = None
-        if self._te_extractor is not None and self._te_extractor.kind == kind:
+        feeds_te = self._te_extractor is not None and self._te_extractor.kind == kind
+        if feeds_te and self._te_column is None:
             if self._te_extractor.check(fields) is None:
                 te_value = self._te_extractor.one(fields)[0]
         topic = self.topics.get(kind)
@@ -384,7 +391,10 @@ class GridResampler:
                 self.reset('gap')
             elif self._dt_ns is not None and stamp_ns - last > self._dt_ns:
                 self.gaps_bridged += 1
-        values = np.array(topic.extractor.one(fields))
+        extracted = topic.extractor.one(fields)
+        if feeds_te and self._te_column is not None:
+            te_value = extracted[self._te_column]
+        values = np.array(extracted)
         if topic.last_values is not None and topic.wraps:
             for j in topic.wraps:
                 values[j] += _TWO_PI * round((topic.last_values[j] - values[j]) / _TWO_PI)

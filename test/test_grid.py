@@ -350,6 +350,49 @@ def test_grid_feeds_the_estimator_from_raw_messages():
     assert grid.estimator.period == pytest.approx(2.5, rel=0.005)
 
 
+class _Recorder:
+    """An estimator that records what it is fed."""
+
+    def __init__(self):
+        self.fed = []
+
+    def update(self, t_s, x):
+        self.fed.append((t_s, x))
+
+    def restart(self):
+        self.fed.append('restart')
+
+
+@pytest.mark.parametrize('state', [['heave'], ['heave', 'pitch', 'roll']])
+def test_grid_feeds_the_estimator_the_pitch_of_every_usable_message(state):
+    """T_e's variable is fed from usable messages, whether or not it is in the state."""
+    from ship_dmd_forecast.messages import euler_from_quaternion
+    recorder = _Recorder()
+    grid = GridResampler(state, dt=0.1, capacity=64, max_gap_s=1.0, te_variable='pitch',
+                         estimator=recorder)
+    quaternion = [ODO.index(f) for f in ('qx', 'qy', 'qz', 'qw')]
+    expected = []
+    for i in range(300):
+        t = i / 50.0
+        pitch = 0.05 * np.sin(2 * np.pi * t / 2.5)
+        fields = _odometry(t, heave=np.sin(t))
+        fields[quaternion] = [0.0, np.sin(pitch / 2), 0.0, np.cos(pitch / 2)]
+        if i % 37 == 5:
+            fields[quaternion[0]] = 0.5                     # not a unit quaternion
+        if i % 41 == 7:
+            fields[ODO.index('z')] = np.nan
+        stamp = i * NS // 50 - (3 * NS // 100 if i % 53 == 9 else 0)   # some out of order
+        accepted = grid.push('odometry', stamp, fields) is None
+        usable = abs(np.linalg.norm(fields[quaternion]) - 1.0) < 1e-3
+        if accepted and usable:
+            q = fields[quaternion] / np.linalg.norm(fields[quaternion])
+            expected.append((stamp / NS, float(euler_from_quaternion(*q)[1])))
+    fed = [entry for entry in recorder.fed if entry != 'restart']
+    assert len(fed) == len(expected) > 250
+    np.testing.assert_allclose(np.array(fed), np.array(expected), rtol=0, atol=1e-15)
+    assert grid.rejected['out_of_order'] > 0
+
+
 def test_skill_is_nrmse_per_horizon_of_earlier_forecasts():
     """Skill is nrmse per horizon of earlier forecasts."""
     from ship_dmd_forecast.metrics import nrmse
