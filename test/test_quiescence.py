@@ -421,12 +421,13 @@ def test_report_recalibrates_with_the_callers_records():
     assert len(records) == 1 and record not in records.values()     # a new event
 
 
-def test_recalibration_keeps_the_probabilities_coherent():
+@pytest.mark.parametrize('t_op_s', [1.5, DT, 12 * DT])             # 3, 1 and all 12 leads
+def test_recalibration_keeps_the_probabilities_coherent(t_op_s):
     """Raised completions raise the leads they hold and the window probability, no more."""
     from ship_dmd_forecast.quiescence import recalibrate
     rng = np.random.default_rng(8)
     paths = rng.normal(0.0, math.radians(2.0), (400, 12, 3))
-    q = assess(paths, NAMES, DT, HISTORY, ROLL, t_op_s=1.5, confidence=0.8)       # 3 leads
+    q = assess(paths, NAMES, DT, HISTORY, ROLL, t_op_s=t_op_s, confidence=0.8)
     lifted = recalibrate(q, lambda p: np.minimum(1.0, 2.0 * np.asarray(p)), 0.8)
     np.testing.assert_allclose(lifted.p_complete, np.minimum(1.0, 2.0 * q.p_complete))
     # by a direct loop: each lead at least every lifted window that holds it, else unchanged
