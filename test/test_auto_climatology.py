@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from ship_dmd_forecast.auto_climatology import (
-    climatological_forecast, climatological_half_width, linear_quantile, NORMAL_95,
+    climatological_forecast, climatological_half_width, linear_quantile, mixture_quantile,
     scenario_paths)
 
 
@@ -92,16 +92,25 @@ def test_scenario_paths_are_the_weighted_sum_of_normalised_error_paths():
     weights = 0.5 ** np.arange(7)
     forecast = rng.standard_normal((5, 3))
     half = rng.uniform(0.1, 2.0, (5, 3))
-    got = scenario_paths(forecast, half, errors, weights, 4, np.random.default_rng(2))
+    got = scenario_paths(forecast, half, errors, weights, 4, np.random.default_rng(2), 3)
     share = weights / weights.sum()
-    multipliers = np.random.default_rng(2).standard_normal((4, 7)) * np.sqrt(share)
+    source = np.random.default_rng(2)
+    multipliers = source.standard_normal((4, 7)) * np.sqrt(share)
+    drawn = source.choice(7, 4, p=share)                   # one origin's scale per scenario
+    z = np.empty_like(errors)
+    for h in range(5):
+        for v in range(3):
+            rms = np.sqrt(sum(share[j] * errors[j, h, v] ** 2 for j in range(7)))
+            z[:, h, v] = errors[:, h, v] / (rms if rms > 0 else 1.0)
+    own = np.array([[np.sqrt(np.mean([z[j, h, v] ** 2 for h in range(3)])) for v in range(3)]
+                    for j in range(7)])
+    scale = own / np.sqrt(sum(share[j] * own[j] ** 2 for j in range(7)))
+    quantile = mixture_quantile(scale, share, 0.9)
     expected = np.empty((4, 5, 3))
     for k in range(4):
         for h in range(5):
             for v in range(3):
-                rms = np.sqrt(sum(share[j] * errors[j, h, v] ** 2 for j in range(7)))
-                z = errors[:, h, v] / (rms if rms > 0 else 1.0)
-                expected[k, h, v] = forecast[h, v] + half[h, v] / NORMAL_95 * sum(
-                    multipliers[k, j] * z[j] for j in range(7))
+                expected[k, h, v] = forecast[h, v] + half[h, v] / quantile[v] * \
+                    scale[drawn[k], v] * sum(multipliers[k, j] * z[j, h, v] for j in range(7))
     # the sum over the error paths is a matrix product: equal up to its summation order
     np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-12 * np.abs(expected).max())
