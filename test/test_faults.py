@@ -442,12 +442,17 @@ def test_sigint_in_a_ros_session_shuts_down_without_keyboard_interrupt():
     from rclpy.signals import uninstall_signal_handlers
     from ship_dmd_forecast.executable import ros_session
     uninstall_signal_handlers()           # the earlier tests' rclpy.init left them installed
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
-    with ros_session(['test']):
-        assert rclpy.ok()
-        os.kill(os.getpid(), signal.SIGINT)       # a KeyboardInterrupt would fail the test
-        deadline = time.monotonic() + 5.0
-        while rclpy.ok() and time.monotonic() < deadline:
-            time.sleep(0.01)
-        assert not rclpy.ok()
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    # Python's default, as in an executable started from a terminal (a shell's background
+    # job, CI's, inherits SIGINT ignored)
+    inherited = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        with ros_session(['test']):
+            assert rclpy.ok()
+            os.kill(os.getpid(), signal.SIGINT)   # a KeyboardInterrupt would fail the test
+            deadline = time.monotonic() + 5.0
+            while rclpy.ok() and time.monotonic() < deadline:
+                time.sleep(0.01)
+            assert not rclpy.ok()
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    finally:
+        signal.signal(signal.SIGINT, inherited)
