@@ -7,20 +7,7 @@ from scipy.signal import lfilter
 from ship_dmd_forecast.auto import AutoForecaster
 from ship_dmd_forecast.auto_change import (BANDWIDTH, change_origin, change_statistic,
                                            CHANGE_THRESHOLD, cut_wins, MIN_OLDER, MIN_RECENT)
-
-SPW = 32
-
-
-def sea(waves, period, mix, seed):
-    """Three motions of a narrow-band sea of peak ``period`` samples, coupled by ``mix``."""
-    rng = np.random.default_rng(seed)
-    count = waves * SPW
-    omega = 2 * np.pi / period
-    primary = lfilter([1.0], [1.0, -2 * 0.985 * np.cos(omega), 0.985 ** 2],
-                      rng.standard_normal(count + 500))[500:]
-    secondary = lfilter([1.0], [1.0, -2 * 0.9 * np.cos(1.3 * omega), 0.81], primary)
-    motions = [primary, mix[0] * primary + mix[1] * np.roll(secondary, 3), secondary]
-    return np.column_stack(motions) + 0.05 * rng.standard_normal((count, 3))
+from test_auto_history import sea, SPW
 
 
 def test_statistic_is_the_two_sample_scan():
