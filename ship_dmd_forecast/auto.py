@@ -19,13 +19,13 @@ selection and calibration. Usage::
 The parts live in :mod:`ship_dmd_forecast.auto_selection` (candidates, backtests, selection
 and combination), :mod:`ship_dmd_forecast.auto_calibration` (conformal intervals, recency
 weights, Newey-West), :mod:`ship_dmd_forecast.auto_climatology` (blending, the climatological
-forecast and band, scenario paths) and :mod:`ship_dmd_forecast.auto_damping` (bounded
-forecasts); :mod:`ship_dmd_forecast.auto_change` detects a change of dynamics, after
-which the fit keeps only the history since it. Every decision, with its measurement and
-command, is in ``docs/decisions/auto.md``, under the anchor the code cites (``#candidates``,
-``#incumbent``, ``#selection``, ``#ill-posed-fits``, ``#intervals``, ``#local-amplitude``,
-``#short-history``, ``#scenario-paths``, ...). The same history gives the same forecast bit
-for bit.
+forecast and band), :mod:`ship_dmd_forecast.auto_paths` (scenario paths) and
+:mod:`ship_dmd_forecast.auto_damping` (bounded forecasts); :mod:`ship_dmd_forecast.auto_change`
+detects a change of dynamics, after which the fit keeps only the history since it. Every
+decision, with its measurement and command, is in ``docs/decisions/auto.md``, under the
+anchor the code cites (``#candidates``, ``#incumbent``, ``#selection``, ``#ill-posed-fits``,
+``#intervals``, ``#local-amplitude``, ``#short-history``, ``#scenario-paths``, ...). The same
+history gives the same forecast bit for bit.
 """
 import numpy as np
 
@@ -39,9 +39,9 @@ from .auto_change import change_origin, cut_wins, origin_losses
 from .auto_climatology import (BLEND_LEADS, CLIMATE_STARTS_PER_WAVE, CLIMATE_WAVES,
                                climatological_centre, climatological_forecast,
                                climatological_half_width, largest_step, MAX_STEP_RATIO,
-                               MIN_ERROR_PATHS, no_skill_weight, scenario_paths,
-                               slew_limited, smooth_lead_weights)
+                               no_skill_weight, slew_limited, smooth_lead_weights)
 from .auto_damping import damped, free_growth, MAX_GROWTH, prefix_spread
+from .auto_paths import error_library, random_source, scenario_paths
 from .auto_selection import (backtest_origins, Candidate, CandidateModels, combination_weights,
                              COMBINE_POOL_LEADS, DEFAULT_CANDIDATES, DEFAULT_COMBINE,
                              DEFAULT_MARGIN, MIN_TRAINING_WAVES, OVERFIT_RATIO, POOL_LEADS,
@@ -725,35 +725,13 @@ class AutoForecaster:
         """
         steps = self._check(steps)
         count = check_int('n', n, 1)
-        if isinstance(seed, (bool, float)):
-            raise ValueError(f'seed must be None, an int or a numpy Generator, got {seed!r}')
-        try:
-            rng = np.random.default_rng(seed)
-        except (TypeError, ValueError) as error:
-            raise ValueError(f'seed must be None, an int >= 0 or a numpy Generator, '
-                             f'got {seed!r}') from error
+        rng = random_source(seed)
         centre, half = self._band(steps, 0.9)
-        errors, weights = self._error_library(steps)
+        errors, weights = error_library(self._fitted()['x'], steps, self.error_paths,
+                                        self._path_scale, self.error_origins,
+                                        self.samples_per_wave, self.naive_last,
+                                        self._climate_window)
         return scenario_paths(centre, half, errors, weights, count, rng, self.samples_per_wave)
-
-    def _error_library(self, steps):
-        """Complete error paths over ``steps`` leads and their recency weights."""
-        complete = ~np.any(np.isnan(self.error_paths[:, :steps]), axis=(1, 2))
-        if np.count_nonzero(complete) >= MIN_ERROR_PATHS:
-            origins = self.error_origins[complete]
-            age = (origins.max() - origins) / self.samples_per_wave
-            # divided by their origins' local scale, as the band is multiplied by it
-            return (self.error_paths[complete, :steps] / self._path_scale[complete, :steps],
-                    0.5 ** (age / RECENCY_HALF_LIFE))
-        # too few: the errors of the climatological forecast over the history itself
-        x = self._fitted()['x']
-        stride = max(1, self.samples_per_wave // 4)
-        starts = np.arange(x.shape[0] - steps, MIN_TRAINING_WAVES * self.samples_per_wave,
-                           -stride)
-        truth = x[starts[:, None] + np.arange(steps)]
-        return (truth - climatological_forecast(x, starts, steps, self.naive_last,
-                                                self._climate_window),
-                np.ones(len(starts)))
 
     def modes(self, wave=1):
         """

@@ -7,8 +7,9 @@ The helpers that make :class:`ship_dmd_forecast.auto.AutoForecaster` usable from
 forecast on (issue 22): the climatological reference forecast and band of a history
 (:func:`climatological_forecast`, :func:`climatological_half_width`), per-lead weights that
 blend hand-overs smoothly (:func:`smooth_lead_weights`, :func:`no_skill_weight`), the step
-bound (:func:`largest_step`, :func:`slew_limited`) and joint scenario paths
-(:func:`scenario_paths`). Reasons and measurements: ``docs/decisions/auto.md#short-history``.
+bound (:func:`largest_step`, :func:`slew_limited`); the joint scenario paths are in
+:mod:`ship_dmd_forecast.auto_paths`. Reasons and measurements:
+``docs/decisions/auto.md#short-history``.
 
 Key decisions (each measured there):
 
@@ -25,13 +26,8 @@ Key decisions (each measured there):
 * Hand-overs between models at horizon-wave boundaries are blended over
   :data:`BLEND_LEADS` leads on either side; a final slew limit keeps every forecast step
   within :data:`MAX_STEP_RATIO` times the largest step of the last :data:`STEP_WAVES` waves.
-* Scenario paths are the point forecast plus a Gaussian multiplier bootstrap of the
-  recency-weighted backtest error paths (joint over leads and variables), each multiplied by
-  the first-wave scale of one backtest origin's errors (a Gaussian scale mixture: calm and
-  rough windows), scaled per lead so their 5-95 % quantiles are the 90 % interval.
 """
 import numpy as np
-from scipy.special import ndtr, ndtri
 
 #: Largest forecast step, in units of the largest step of the recent history.
 MAX_STEP_RATIO = 3.0
@@ -45,11 +41,6 @@ CLIMATE_WAVES = 64
 #: Starts per wave of the h-step changes that give a drifting variable's band: changes from
 #: starts an eighth of a wave apart overlap almost wholly, so every start adds cost, not data.
 CLIMATE_STARTS_PER_WAVE = 8
-#: Fewest complete backtest error paths for :func:`scenario_paths` to use them; fewer: the
-#: history's own climatological error paths.
-MIN_ERROR_PATHS = 3
-#: The standard normal quantile of 0.95: a centred Gaussian's 5-95 % range is +-1.645 sd.
-NORMAL_95 = 1.6448536269514722
 
 
 def largest_step(x, origins, samples_per_wave):
@@ -208,87 +199,3 @@ def climatological_centre(forecast, climate, capped, half_width):
     """
     return np.where(capped, np.clip(climate, forecast - half_width, forecast + half_width),
                     forecast)
-
-
-def mixture_quantile(scales, weights, level):
-    """
-    Return the symmetric ``level`` quantiles of Gaussian scale mixtures.
-
-    Parameters
-    ----------
-    scales : ndarray, shape (J, m)
-        Non-negative standard deviations of the centred normal components of ``m`` mixtures.
-    weights : ndarray, shape (J,)
-        The components' probabilities (non-negative, summing to 1), shared by the mixtures.
-    level : float
-        Central probability in (0, 1).
-
-    Returns
-    -------
-    ndarray, shape (m,)
-        ``q`` with ``sum_j weights_j (2 Phi(q / scales_j) - 1) = level`` (a component of
-        scale 0 is a point mass at 0), by bisection to double precision; ``nan`` where that
-        mass is ``level`` or more.
-
-    """
-    positive = scales > 0
-    safe = np.where(positive, scales, 1.0)
-    # at the normal quantile times the largest scale every component holds at least level
-    low, high = np.zeros(scales.shape[1]), ndtri((1 + level) / 2) * scales.max(axis=0)
-    for _ in range(53):                 # halves the bracket to its double-precision spacing
-        middle = (low + high) / 2
-        inside = np.where(positive, 2 * ndtr(middle / safe) - 1, 1.0)
-        below = weights @ inside < level
-        low, high = np.where(below, middle, low), np.where(below, high, middle)
-    return np.where(weights @ ~positive >= level, np.nan, (low + high) / 2)
-
-
-def scenario_paths(forecast, half_width, errors, weights, count, rng, scale_leads):
-    """
-    Joint forecast paths: a Gaussian scale mixture from the error paths.
-
-    Parameters
-    ----------
-    forecast, half_width : ndarray, shape (H, n)
-        The point forecast and the half-width of its 90 % band (finite).
-    errors : ndarray, shape (J, H, n)
-        Complete error paths (backtest residuals, or climatological error paths).
-    weights : ndarray, shape (J,)
-        Non-negative weights of the paths (recency).
-    count : int
-        Number of paths.
-    rng : numpy.random.Generator
-        The random source.
-    scale_leads : int
-        Leads (samples) from the origin over which an error path's own scale is measured
-        (the forecaster passes one wave).
-
-    Returns
-    -------
-    ndarray, shape (count, H, n)
-        ``forecast + half_width / q * s_J * sum_j g_j sqrt(w_j / W) z_j`` with ``z_j`` the
-        error paths divided by their weighted root mean square per lead and variable, ``g``
-        independent standard normal multipliers, ``J`` one path drawn with probability
-        ``w_J / W`` per scenario and ``s_J`` its root mean square over the first
-        ``scale_leads`` leads per variable (weighted mean square 1): a Gaussian process whose
-        covariance over leads is the weighted second moment of the error paths, times the
-        scale of one origin's errors. ``q`` is the 0.9 quantile of that scale mixture of
-        normals (:func:`mixture_quantile`), so the 5-95 % quantiles are the band.
-
-    """
-    share = weights / weights.sum()
-    rms = np.sqrt(np.einsum('j,jhn->hn', share, errors ** 2))
-    normalised = errors / np.where(rms > 0, rms, 1.0)
-    multipliers = rng.standard_normal((count, len(share))) * np.sqrt(share)
-    # one matrix product (BLAS) over the paths j; in place: the paths are the largest array
-    paths = (multipliers @ normalised.reshape(len(share), -1)).reshape((count,) + forecast.shape)
-    own = np.sqrt(np.mean(normalised[:, :scale_leads] ** 2, axis=1))
-    scale = own / np.sqrt(share @ own ** 2).clip(min=np.finfo(float).tiny)
-    quantile = mixture_quantile(scale, share, 0.9)
-    # a variable without errors, or mostly without: the Gaussian of the band's width
-    gaussian = ~np.isfinite(quantile)
-    scale[:, gaussian], quantile[gaussian] = 1.0, NORMAL_95
-    drawn = scale[rng.choice(len(share), count, p=share)]
-    paths *= drawn[:, None, :] * (half_width / quantile)
-    paths += forecast
-    return paths

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from ship_dmd_forecast.auto_climatology import (
-    climatological_forecast, climatological_half_width, linear_quantile, mixture_quantile,
-    scenario_paths)
+    climatological_forecast, climatological_half_width, linear_quantile)
+from ship_dmd_forecast.auto_paths import mixture_quantile, scenario_paths
 
 
 @pytest.mark.parametrize('count', [1, 2, 3, 10, 469, 2048])

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from ship_dmd_forecast.auto import AutoForecaster
-from ship_dmd_forecast.auto_climatology import (CLIMATE_STARTS_PER_WAVE, mixture_quantile,
-                                                scenario_paths)
+from ship_dmd_forecast.auto_climatology import CLIMATE_STARTS_PER_WAVE
+from ship_dmd_forecast.auto_paths import mixture_quantile, scenario_paths
 
 DT = 0.5
 SPW = 16
