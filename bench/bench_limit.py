@@ -79,9 +79,12 @@ def run_record(path, options):
     past = max([spw * w + m.history for (w, _), m in autos.items()]
                + [spw * options.var_waves + long_var.history + 1])
     first = max(values.shape[0] // 2, past)
+    candidates = np.arange(first, values.shape[0] - steps + 1)
+    if len(candidates) < options.windows:
+        return [f'| {path.name} | {len(candidates)} second-half origins hold {past} samples '
+                f'of history, {options.windows} wanted | | | | | | |']
     rng = np.random.default_rng(options.seed)
-    origins = np.sort(rng.choice(np.arange(first, values.shape[0] - steps + 1),
-                                 options.windows, replace=False))
+    origins = np.sort(rng.choice(candidates, options.windows, replace=False))
     table = {'limit': [scores(f, values[o:o + steps]) for o, f in zip(
         origins, limit_forecasts(values, origins, steps, spw, limit))]}
     for label, model, waves in (('var_long', long_var, options.var_waves),
