@@ -41,7 +41,7 @@ from .auto_climatology import (BLEND_LEADS, CLIMATE_STARTS_PER_WAVE, CLIMATE_WAV
                                climatological_half_width, largest_step, MAX_STEP_RATIO,
                                no_skill_weight, slew_limited, smooth_lead_weights)
 from .auto_damping import damped, free_growth, MAX_GROWTH, prefix_spread
-from .auto_paths import error_library, random_source, scenario_paths
+from .auto_paths import draw_paths, kept_library, random_source
 from .auto_selection import (backtest_origins, Candidate, CandidateModels, combination_weights,
                              COMBINE_POOL_LEADS, DEFAULT_CANDIDATES, DEFAULT_COMBINE,
                              DEFAULT_MARGIN, MIN_TRAINING_WAVES, OVERFIT_RATIO, POOL_LEADS,
@@ -200,6 +200,8 @@ class AutoForecaster:
         self._lead_weights = None
         self._climate_weight = None
         self._climate_cache = {}
+        self._factor_cache = {}         # pooled_factor per level, of the fit's scores
+        self._path_library = {}         # the scenario paths' library per steps
         self._state = None
 
     def __repr__(self):
@@ -327,8 +329,9 @@ class AutoForecaster:
                                                self.now, self.level, self._block,
                                                self._climate_band(x, self.level))
         self._scale = self._scale * subset_ratio(residuals, valid, used[1:], spw)
+        self._factor_cache = {}
         self._path_scale = ratio[1:, None] ** np.repeat(self.local_exponent, spw, axis=0)
-        self.error_paths = np.where(valid, residuals, np.nan)
+        self.error_paths, self._path_library = np.where(valid, residuals, np.nan), {}
         self.error_origins = used[1:].copy()
         self.dt = float(dt)
         self.origins = origins[::-1].copy()
@@ -662,8 +665,10 @@ class AutoForecaster:
         And where the cap binds (the band is the climatological one), (steps, n) of bool.
         """
         band = self._climate_band(self._fitted()['x'], level)[:steps]   # first: fitted?
-        factor = pooled_factor(self._scores, self._cumulative, level, self._block)
-        factor = np.repeat(factor, self.samples_per_wave, axis=0)[:steps]
+        if level not in self._factor_cache:     # the scores change in fit() only
+            self._factor_cache[level] = pooled_factor(self._scores, self._cumulative, level,
+                                                      self._block)
+        factor = np.repeat(self._factor_cache[level], self.samples_per_wave, axis=0)[:steps]
         scale = self._scale[:steps] * self._fitted()['local'][:steps]
         with np.errstate(invalid='ignore'):          # inf * 0 (a constant channel): inf
             half = np.where(np.isinf(factor), np.inf, factor * scale)
@@ -727,11 +732,10 @@ class AutoForecaster:
         count = check_int('n', n, 1)
         rng = random_source(seed)
         centre, half = self._band(steps, 0.9)
-        errors, weights = error_library(self._fitted()['x'], steps, self.error_paths,
-                                        self._path_scale, self.error_origins,
-                                        self.samples_per_wave, self.naive_last,
-                                        self._climate_window)
-        return scenario_paths(centre, half, errors, weights, count, rng, self.samples_per_wave)
+        library = kept_library(self._path_library, self._fitted()['x'], steps, self.error_paths,
+                               self._path_scale, self.error_origins, self.samples_per_wave,
+                               self.naive_last, self._climate_window)
+        return draw_paths(centre, half, library, count, rng)
 
     def modes(self, wave=1):
         """

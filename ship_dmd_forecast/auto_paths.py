@@ -40,6 +40,11 @@ def random_source(seed):
                          f'got {seed!r}') from error
 
 
+def _complete(error_paths, steps):
+    """Return which error paths (J,) cover the first ``steps`` leads."""
+    return ~np.any(np.isnan(error_paths[:, :steps]), axis=(1, 2))
+
+
 def error_library(x, steps, error_paths, path_scale, error_origins, samples_per_wave,
                   drifting, climate_window):
     """
@@ -73,7 +78,7 @@ def error_library(x, steps, error_paths, path_scale, error_origins, samples_per_
 
     """
     steps = check_int('steps', steps, 1)
-    complete = ~np.any(np.isnan(error_paths[:, :steps]), axis=(1, 2))
+    complete = _complete(error_paths, steps)
     if np.count_nonzero(complete) >= MIN_ERROR_PATHS:
         origins = error_origins[complete]
         age = (origins.max() - origins) / samples_per_wave
@@ -152,19 +157,82 @@ def scenario_paths(forecast, half_width, errors, weights, count, rng, scale_lead
         normals (:func:`mixture_quantile`), so the 5-95 % quantiles are the band.
 
     """
+    return draw_paths(forecast, half_width, path_library(errors, weights, scale_leads), count,
+                      rng)
+
+
+def path_library(errors, weights, scale_leads):
+    """
+    Return what :func:`scenario_paths` computes from the error paths alone.
+
+    Parameters
+    ----------
+    errors, weights, scale_leads
+        As :func:`scenario_paths`.
+
+    Returns
+    -------
+    tuple
+        The paths' probabilities (J,), the normalised paths (J, H * n), the scales of the
+        mixture (J, n) and its 0.9 quantile (n,), for :func:`draw_paths`.
+
+    """
     share = weights / weights.sum()
     rms = np.sqrt(np.einsum('j,jhn->hn', share, errors ** 2))
     normalised = errors / np.where(rms > 0, rms, 1.0)
-    multipliers = rng.standard_normal((count, len(share))) * np.sqrt(share)
-    # one matrix product (BLAS) over the paths j; in place: the paths are the largest array
-    paths = (multipliers @ normalised.reshape(len(share), -1)).reshape((count,) + forecast.shape)
     own = np.sqrt(np.mean(normalised[:, :scale_leads] ** 2, axis=1))
     scale = own / np.sqrt(share @ own ** 2).clip(min=np.finfo(float).tiny)
     quantile = mixture_quantile(scale, share, 0.9)
     # a variable without errors, or mostly without: the Gaussian of the band's width
     gaussian = ~np.isfinite(quantile)
     scale[:, gaussian], quantile[gaussian] = 1.0, NORMAL_95
+    return share, normalised.reshape(len(share), -1), scale, quantile
+
+
+def draw_paths(forecast, half_width, library, count, rng):
+    """
+    Draw ``count`` paths of :func:`scenario_paths` from its :func:`path_library`.
+
+    Parameters
+    ----------
+    forecast, half_width : ndarray, shape (H, n)
+        As :func:`scenario_paths`.
+    library : tuple
+        :func:`path_library` of the error paths.
+    count : int
+        Number of paths.
+    rng : numpy.random.Generator
+        The random source (the multipliers first, then the scale of each path).
+
+    Returns
+    -------
+    ndarray, shape (count, H, n)
+
+    """
+    share, normalised, scale, quantile = library
+    multipliers = rng.standard_normal((count, len(share))) * np.sqrt(share)
+    # one matrix product (BLAS) over the paths j; in place: the paths are the largest array
+    paths = (multipliers @ normalised).reshape((count,) + forecast.shape)
     drawn = scale[rng.choice(len(share), count, p=share)]
     paths *= drawn[:, None, :] * (half_width / quantile)
     paths += forecast
     return paths
+
+
+def kept_library(kept, x, steps, error_paths, path_scale, error_origins, samples_per_wave,
+                 drifting, climate_window):
+    """
+    Return :func:`path_library` of :func:`error_library`, kept in ``kept`` per ``steps``.
+
+    The backtest paths' library is kept until the caller empties ``kept`` (a dict; at each
+    fit, which changes the error paths); the climatological one only while the history
+    ``x`` is the same object. The arguments are those of :func:`error_library`.
+    """
+    entry = kept.get(steps)
+    if entry is None or (entry[0] is not None and entry[0] is not x):
+        history = np.count_nonzero(_complete(error_paths, steps)) < MIN_ERROR_PATHS
+        library = path_library(*error_library(x, steps, error_paths, path_scale, error_origins,
+                                              samples_per_wave, drifting, climate_window),
+                               samples_per_wave)
+        entry = kept[steps] = (x if history else None, library)
+    return entry[1]

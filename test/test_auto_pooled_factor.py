@@ -91,6 +91,30 @@ def test_interval_uses_the_pooled_factor():
     np.testing.assert_allclose((hi - lo) / 2, half, rtol=1e-9, atol=1e-12)
 
 
+def test_band_factor_over_refits_and_levels_is_that_of_the_last_fit_scores():
+    # the model keeps the pooled factor of a level from one fit to the next; every band
+    # between is that of the fit's scores (direct loops), at any level asked in any order
+    rng = np.random.default_rng(55)
+    x = np.cumsum(rng.standard_normal((860, 3)), axis=0) * 0.1 + np.sin(
+        np.arange(860)[:, None] * 2 * np.pi / 16 + np.arange(3))
+    model = AutoForecaster(samples_per_wave=16, now=2)
+    for fit_end in (700, 780):
+        model.fit(x[:fit_end], 0.5)
+        scores, cumulative = model._scores.copy(), model._cumulative.copy()
+        for end in (fit_end, fit_end + 16, fit_end + 48):
+            if end > fit_end:
+                model.refit(x[:end], 0.5)
+            np.testing.assert_array_equal(model._scores, scores)
+            for level in (0.9, 0.8, 0.9):
+                own = conformal_factor(scores, cumulative, level, model._block)
+                pooled = direct_pooled(scores, cumulative, level, model._block)
+                factor = np.repeat(np.maximum(own, pooled[:, None]), 16, axis=0)
+                band = model._climate_band(model._state['x'], level)
+                lo, hi = model.interval(32, level=level)
+                half = np.minimum(factor * model._scale * model._state['local'], band)
+                np.testing.assert_allclose((hi - lo) / 2, half, rtol=1e-9, atol=1e-12)
+
+
 def test_subset_ratio_against_direct_loops_and_a_closed_form(monkeypatch):
     spw, now, n = 4, 3, 2
     length, count = 1000, 9

@@ -8,7 +8,7 @@ import pytest
 
 from ship_dmd_forecast.auto import AutoForecaster
 from ship_dmd_forecast.auto_climatology import CLIMATE_STARTS_PER_WAVE
-from ship_dmd_forecast.auto_paths import mixture_quantile, scenario_paths
+from ship_dmd_forecast.auto_paths import error_library, mixture_quantile, scenario_paths
 
 DT = 0.5
 SPW = 16
@@ -235,3 +235,27 @@ def test_short_history_coverage_over_independent_replications():
         future = x[length:]
         inside.append(np.mean((future >= lo) & (future <= hi)))
     assert 0.84 <= np.mean(inside) <= 0.96
+
+
+def test_sample_paths_over_refits_are_those_of_the_error_library_afresh():
+    """Paths kept over refits and re-issues equal paths built from the error library anew."""
+    x = coupled(1400, seed=52)
+    model = AutoForecaster(samples_per_wave=SPW, now=6)
+    steps, regimes = 6 * SPW, set()
+    for length in (model.minimum_samples, model.minimum_samples + SPW, 900):
+        model.fit(x[:length], DT)
+        for end, how in ((length, None), (length + SPW, 'refit'), (length + SPW + 3, 'reissue'),
+                         (length + 2 * SPW, 'refit')):
+            if how is not None:
+                getattr(model, how)(x[:end], DT)
+            errors, weights = error_library(model._state['x'], steps, model.error_paths,
+                                            model._path_scale, model.error_origins, SPW,
+                                            model.naive_last, model._climate_window)
+            complete = ~np.any(np.isnan(model.error_paths[:, :steps]), axis=(1, 2))
+            regimes.add(bool(np.count_nonzero(complete) >= 3))
+            centre, half = model._band(steps, 0.9)
+            for seed in (5, 6):
+                expected = scenario_paths(centre, half, errors, weights, 30,
+                                          np.random.default_rng(seed), SPW)
+                np.testing.assert_array_equal(model.sample_paths(steps, 30, seed=seed), expected)
+    assert regimes == {True, False}     # the backtest library and the climatological one

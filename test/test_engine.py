@@ -248,6 +248,22 @@ def test_auto_bands_from_the_first_forecast_and_the_history_they_rest_on():
         assert np.all(np.isfinite(result.lower)) and np.all(np.isfinite(result.upper))
 
 
+def test_auto_band_climatological_report_follows_every_refit_and_reissue():
+    """The kept ``band_climatological`` text is the one computed afresh at every report."""
+    from ship_dmd_forecast.health import climatological_leads
+    engine = make(method='auto', history_waves=16, now=4, interval_level=0.9, reissue_rows=8)
+    results, texts = [], set()
+    items = messages(0.0, 70.0, 2.0)
+    for start in range(0, len(items), 7):
+        feed(engine, items[start:start + 7], results)
+        for _ in range(2):              # a second report between two model changes
+            named = values(engine.status())['band_climatological']
+            assert named == climatological_leads(engine.model, engine.steps, engine.names,
+                                                 engine.grid.dt)
+            texts.add(named)
+    assert engine.reissued > 0 and engine.published >= 3 and 'not fitted' in texts
+
+
 def test_auto_modal_table_failure_is_counted_and_reported(monkeypatch):
     """A selection job whose modal table fails still adopts its selection and says why."""
     from ship_dmd_forecast.auto import AutoForecaster
