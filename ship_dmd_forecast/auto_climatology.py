@@ -16,7 +16,10 @@ Key decisions (each measured there):
 * The climatology is that of the last :data:`CLIMATE_WAVES` waves of the history. The
   climatological forecast of a stationary variable is their mean, anchored on the last
   observation by their autocorrelation, ``mu + r(h) (x_T - mu)`` (the best linear forecast
-  from the last value alone); its band is the ``level`` quantile of ``|x - mu|``.
+  from the last value alone); its band is a quantile of ``|x - mu|``, at ``level`` raised
+  by the finite-sample rank of the window's effective size (:func:`effective_size`): a
+  prediction interval for a new observation, not the in-sample quantile of a short,
+  autocorrelated window (which under-covers).
 * A drifting variable (a position: its naive forecast is the last value) has a random walk
   as its climatology: the last value, with the ``level`` quantile of the window's ``h``-step
   changes as band.
@@ -162,17 +165,84 @@ def linear_quantile(values, level):
     return below + difference * weight
 
 
+def effective_size(x, lags):
+    """
+    Return the effective number of independent samples (n,) of ``x`` (T, n) for its spread.
+
+    Bayley and Hammersley's (1946) effective size for the variance: the number of
+    independent samples whose sample variance is as precise as that of the autocorrelated
+    series, ``T / (1 + 2 sum_{k=1}^{K} (1 - k / T) r_k^2)``, with the (biased) sample
+    autocorrelation ``r_k`` of each column truncated at ``K = min(lags, T - 1)`` (a
+    truncated lag window). ``T`` for white noise, near ``T (1 - phi^2) / (1 + phi^2)`` for
+    an AR(1) process; ``T`` for a constant column.
+
+    Parameters
+    ----------
+    x : ndarray, shape (T, n)
+        The series, a sample per row, in any units.
+    lags : int
+        Largest lag of the sum, in samples.
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        Effective size, in samples, in ``[T / (1 + 2 K), T]``.
+
+    """
+    count = x.shape[0]
+    lags = min(int(lags), count - 1)
+    centred = x - x.mean(axis=0)
+    size = 1 << int(np.ceil(np.log2(2 * count)))
+    spectrum = np.fft.rfft(centred, n=size, axis=0)
+    covariance = np.fft.irfft(np.abs(spectrum) ** 2, n=size, axis=0)[:lags + 1]
+    zero = covariance[:1]
+    correlation = covariance[1:] / np.where(zero > 0, zero, np.inf)
+    taper = 1.0 - np.arange(1, lags + 1)[:, None] / count
+    return count / (1.0 + 2.0 * np.sum(taper * correlation ** 2, axis=0))
+
+
 def climatological_half_width(x, steps, drifting, level, window, start_stride=1):
     """
     Half-width (H, n) of the climatological band of the last ``window`` samples of ``x``.
 
-    Stationary variables: the ``level`` quantile of ``|x - mean|`` (the same at every lead);
-    drifting ones: the ``level`` quantile of the ``h``-step changes ``|x[t+h] - x[t]|`` per
+    Stationary variables: the same at every lead, the quantile of ``|x - mean|`` at ``level
+    (1 + 1 / m)`` (at most 1), with the window's effective size ``m``
+    (:func:`effective_size` with the autocorrelation to ``steps`` lags): the finite-sample
+    rank of a prediction interval, the new observation counted as one of ``m + 1``
+    exchangeable effective samples (Vovk, Gammerman & Shafer 2005; Barber, Candes, Ramdas &
+    Tibshirani 2023 with the new point at its effective size), where the plain in-sample
+    quantile of a short, autocorrelated window under-covers a new observation; it tends to
+    the ``level`` quantile as the window grows (docs/decisions/auto.md#climatological-rank).
+    Drifting ones: the ``level`` quantile of the ``h``-step changes ``|x[t+h] - x[t]|`` per
     lead ``h``, from the same starts ``t`` for every lead: every ``start_stride``-th of all
     the window allows, counted back from the newest.
+
+    Parameters
+    ----------
+    x : ndarray, shape (T, n)
+        History, a sample per row, in the units of the variables.
+    steps : int
+        Leads H, in samples.
+    drifting : ndarray of bool, shape (n,)
+        The variables whose climatology is a random walk.
+    level : float
+        Nominal coverage in (0, 1).
+    window : int
+        Samples of recent history that define the climatology.
+    start_stride : int, optional
+        Samples between the starts of the ``h``-step changes.
+
+    Returns
+    -------
+    ndarray, shape (H, n)
+        Half-width, in the units of the variables.
+
     """
     x = x[-window:]
-    half = np.broadcast_to(linear_quantile(np.abs(x - x.mean(axis=0)).T, level),
+    deviations = np.abs(x - x.mean(axis=0)).T
+    raised = np.minimum(1.0, level * (1.0 + 1.0 / effective_size(x, steps)))
+    half = np.broadcast_to([linear_quantile(deviation, rank)
+                            for deviation, rank in zip(deviations, raised)],
                            (steps, x.shape[1])).copy()
     if np.any(drifting):
         starts = np.arange(max(1, x.shape[0] - steps) - 1, -1, -start_stride)[::-1]

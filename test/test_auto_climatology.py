@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from ship_dmd_forecast.auto_climatology import (
-    climatological_forecast, climatological_half_width, linear_quantile)
+    climatological_forecast, climatological_half_width, effective_size, linear_quantile)
 from ship_dmd_forecast.auto_paths import mixture_quantile, scenario_paths
 
 
@@ -27,6 +27,18 @@ def test_linear_quantile_is_np_quantile_bit_for_bit(count, level):
     assert np.array_equal(strided, before)
 
 
+def looped_effective_size(column, lags):
+    """Bayley and Hammersley's effective size of one column by direct sums of products."""
+    count = len(column)
+    centred = column - column.mean()
+    zero = np.dot(centred, centred)
+    total = 0.0
+    for k in range(1, min(lags, count - 1) + 1):
+        r = np.dot(centred[:-k], centred[k:]) / zero if zero > 0 else 0.0
+        total += (1 - k / count) * r ** 2
+    return count / (1 + 2 * total)
+
+
 def looped_half_width(x, steps, drifting, level, window, stride):
     """Return the band lead by lead and column by column, np.quantile of explicit lists."""
     x = x[-window:]
@@ -35,12 +47,14 @@ def looped_half_width(x, steps, drifting, level, window, stride):
     last_start = max(1, length - steps) - 1
     starts = list(range(last_start, -1, -stride))
     for column in range(n):
+        size = looped_effective_size(x[:, column], steps)
         for h in range(1, steps + 1):
             if not drifting[column]:
                 deviations = [abs(v - x[:, column].mean()) for v in x[:, column]]
-            else:
-                lead = min(h, length - 1)
-                deviations = [abs(x[t + lead, column] - x[t, column]) for t in starts]
+                half[h - 1, column] = np.quantile(deviations, min(1, level * (1 + 1 / size)))
+                continue
+            lead = min(h, length - 1)
+            deviations = [abs(x[t + lead, column] - x[t, column]) for t in starts]
             half[h - 1, column] = np.quantile(deviations, level)
     return half
 
@@ -56,9 +70,73 @@ def test_half_width_is_the_per_lead_quantile_of_the_changes(length, steps, strid
     for level in (0.5, 0.9):
         got = climatological_half_width(x, steps, drifting, level, window, stride)
         expected = looped_half_width(x, steps, drifting, level, window, stride)
-        # the same values, the same quantile rule: equal up to the mean's summation order
+        # the same values, the same quantile rule: equal up to the summation order of the
+        # mean and of the autocorrelation (FFT against direct sums)
         np.testing.assert_allclose(got, expected, rtol=1e-12, atol=0)
         assert np.array_equal(got[:, drifting], expected[:, drifting])
+
+
+def test_effective_size_closed_forms():
+    # (-1)^t of even length: mean 0 and r_k = (-1)^k (T - k) / T exactly
+    count, lags = 64, 10
+    alternating = (-1.0) ** np.arange(count)
+    k = np.arange(1, lags + 1)
+    expected = count / (1 + 2 * np.sum((1 - k / count) ** 3))
+    x = np.column_stack([alternating, 3.0 * alternating + 2.0, np.full(count, 4.0)])
+    got = effective_size(x, lags)
+    np.testing.assert_allclose(got[:2], expected, rtol=1e-12)
+    assert got[2] == count                                 # a constant column
+    # long Gaussian series: white noise T, AR(1) T (1 - phi^2) / (1 + phi^2)
+    rng = np.random.default_rng(3)
+    count, phi = 200_000, 0.8
+    noise = rng.standard_normal((count, 2))
+    ar = np.empty(count)
+    ar[0] = noise[0, 1] / np.sqrt(1 - phi ** 2)
+    for t in range(1, count):
+        ar[t] = phi * ar[t - 1] + noise[t, 1]
+    got = effective_size(np.column_stack([noise[:, 0], ar]), 100)
+    # the truncated sum of r_k^2 carries a bias of about lags / T
+    np.testing.assert_allclose(got, [count, count * (1 - phi ** 2) / (1 + phi ** 2)],
+                               rtol=0.03)
+
+
+def ar1(rng, replicas, count, phi):
+    """Return ``replicas`` stationary Gaussian AR(1) series of unit variance, (R, count)."""
+    noise = rng.standard_normal((replicas, count)) * np.sqrt(1 - phi ** 2)
+    x = np.empty_like(noise)
+    x[:, 0] = noise[:, 0] / np.sqrt(1 - phi ** 2)
+    for t in range(1, count):
+        x[:, t] = phi * x[:, t - 1] + noise[:, t]
+    return x
+
+
+@pytest.mark.parametrize('count, phi', [(432, 0.9), (816, 0.97)])
+def test_raised_rank_covers_a_new_observation_of_an_ar1_process(count, phi):
+    # the histories of 12 and 24 waves (432, 816 samples); a new observation 200 samples
+    # on, independent of the history to phi^200; the plain in-sample quantile under-covers
+    rng = np.random.default_rng(count)
+    replicas, level, steps = 2000, 0.9, 128
+    series = ar1(rng, replicas, count + 200, phi)
+    history, new = series[:, :count, None], series[:, -1]
+    plain = np.empty(replicas)
+    raised = np.empty(replicas)
+    for r in range(replicas):
+        mean = history[r, :, 0].mean()
+        plain[r] = abs(new[r] - mean) <= np.quantile(np.abs(history[r, :, 0] - mean), level)
+        half = climatological_half_width(history[r], steps, np.array([False]), level, count)
+        raised[r] = abs(new[r] - mean) <= half[0, 0]
+    # binomial standard error of a coverage of 0.9 over 2000 replicas: 0.0067
+    assert plain.mean() < 0.885
+    assert abs(raised.mean() - level) < 0.02
+    assert raised.mean() > plain.mean() + 0.01
+
+
+def test_raised_rank_tends_to_the_plain_quantile():
+    rng = np.random.default_rng(8)
+    x = rng.standard_normal((20_000, 1))
+    plain = np.quantile(np.abs(x - x.mean()), 0.9)
+    half = climatological_half_width(x, 128, np.array([False]), 0.9, 20_000)
+    assert plain < half[0, 0] < plain * 1.005
 
 
 def test_climatological_forecast_is_the_autocorrelation_forecast():

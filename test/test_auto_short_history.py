@@ -9,6 +9,7 @@ import pytest
 from ship_dmd_forecast.auto import AutoForecaster
 from ship_dmd_forecast.auto_climatology import CLIMATE_STARTS_PER_WAVE
 from ship_dmd_forecast.auto_paths import mixture_quantile, scenario_paths
+from test_auto_climatology import looped_effective_size
 
 DT = 0.5
 SPW = 16
@@ -157,19 +158,26 @@ def largest_recent_step(history):
 
 
 def climatological_band(history, drifting, steps, level=0.9):
-    """Return the level quantile of |x - mean| (h-step changes if drifting), 64 waves."""
+    """
+    Return the climatological half-width of the last 64 waves, lead by lead.
+
+    The level quantile of the h-step changes if drifting, else the quantile of |x - mean|
+    at level (1 + 1 / m), m the effective size (autocorrelation to ``steps`` lags).
+    """
     recent = history[-64 * SPW:]
     stride = SPW // CLIMATE_STARTS_PER_WAVE       # starts counted back from the newest
     band = np.empty((steps, history.shape[1]))
     for v in range(history.shape[1]):
+        raised = min(1.0, level * (1 + 1 / looped_effective_size(recent[:, v], steps)))
         for h in range(1, steps + 1):
             if drifting[v]:
                 starts = len(recent) - steps
                 values = [abs(recent[t + h, v] - recent[t, v])
                           for t in range(starts - 1, -1, -stride)]
+                band[h - 1, v] = np.quantile(values, level)
             else:
-                values = np.abs(recent[:, v] - recent[:, v].mean())
-            band[h - 1, v] = np.quantile(values, level)
+                band[h - 1, v] = np.quantile(np.abs(recent[:, v] - recent[:, v].mean()),
+                                             raised)
     return band
 
 
@@ -218,7 +226,8 @@ def test_without_calibrated_band_the_forecast_is_the_climatological_one():
         np.testing.assert_allclose(forecast[lead, v], expected, rtol=1e-9, atol=1e-9)
         # and the band there is the climatological one, centred on that forecast
         lo, hi = model.interval(model.steps)
-        half = np.quantile(np.abs(centred), 0.9)
+        raised = 0.9 * (1 + 1 / looped_effective_size(recent[:, v], model.steps))
+        half = np.quantile(np.abs(centred), raised)
         np.testing.assert_allclose(hi[lead, v] - lo[lead, v], 2 * half, rtol=1e-9)
         np.testing.assert_allclose((hi[lead, v] + lo[lead, v]) / 2, expected, rtol=1e-9,
                                    atol=1e-9)
