@@ -102,6 +102,15 @@ def no_skill_weight(calibrated, radius):
     return (cumulative[width:] - cumulative[:-width]) / width
 
 
+def _autocovariance(centred, lags, axis):
+    """Return the sums of lagged products (T times the biased autocovariance), lags 0..lags."""
+    count = centred.shape[axis]
+    size = 1 << int(np.ceil(np.log2(2 * count)))          # zero-padded: no wrap-around
+    spectrum = np.fft.rfft(centred, n=size, axis=axis)
+    return np.fft.irfft(np.abs(spectrum) ** 2, n=size, axis=axis).take(
+        np.arange(lags + 1), axis=axis)
+
+
 def _recent(x, origins, window):
     """Return the last ``window`` samples before every origin (J, L, n), mask and counts."""
     counts = np.minimum(origins, window)
@@ -129,9 +138,7 @@ def climatological_forecast(x, origins, steps, drifting, window):
     segments, inside, counts = _recent(x[:, stationary], origins, window)
     means = segments.sum(axis=1) / counts[:, None]
     centred = np.where(inside, segments - means[:, None], 0.0)
-    size = 1 << int(np.ceil(np.log2(2 * segments.shape[1])))
-    spectrum = np.fft.rfft(centred, n=size, axis=1)
-    covariance = np.fft.irfft(np.abs(spectrum) ** 2, n=size, axis=1)[:, :steps + 1]
+    covariance = _autocovariance(centred, steps, axis=1)
     zero = covariance[:, :1]
     correlation = np.clip(covariance[:, 1:] / np.where(zero > 0, zero, 1.0), -1.0, 1.0)
     walk[..., stationary] = (means[:, None] + correlation
@@ -191,10 +198,7 @@ def effective_size(x, lags):
     """
     count = x.shape[0]
     lags = min(int(lags), count - 1)
-    centred = x - x.mean(axis=0)
-    size = 1 << int(np.ceil(np.log2(2 * count)))
-    spectrum = np.fft.rfft(centred, n=size, axis=0)
-    covariance = np.fft.irfft(np.abs(spectrum) ** 2, n=size, axis=0)[:lags + 1]
+    covariance = _autocovariance(x - x.mean(axis=0), lags, axis=0)
     zero = covariance[:1]
     correlation = covariance[1:] / np.where(zero > 0, zero, np.inf)
     taper = 1.0 - np.arange(1, lags + 1)[:, None] / count
