@@ -41,7 +41,7 @@ from .auto_climatology import (BLEND_LEADS, CLIMATE_STARTS_PER_WAVE, CLIMATE_WAV
                                climatological_half_width, largest_step, MAX_STEP_RATIO,
                                no_skill_weight, slew_limited, smooth_lead_weights)
 from .auto_damping import damped, free_growth, MAX_GROWTH, prefix_spread
-from .auto_paths import draw_paths, kept_library, random_source
+from .auto_paths import draw_paths, error_library, path_library, random_source
 from .auto_selection import (backtest_origins, Candidate, CandidateModels, combination_weights,
                              COMBINE_POOL_LEADS, DEFAULT_CANDIDATES, DEFAULT_COMBINE,
                              DEFAULT_MARGIN, MIN_TRAINING_WAVES, OVERFIT_RATIO, POOL_LEADS,
@@ -201,7 +201,7 @@ class AutoForecaster:
         self._climate_weight = None
         self._climate_cache = {}
         self._factor_cache = {}         # pooled_factor per level, of the fit's scores
-        self._path_library = {}         # the scenario paths' library per steps
+        self._path_library = {}         # steps: (history, the paths' library)
         self._state = None
 
     def __repr__(self):
@@ -558,8 +558,9 @@ class AutoForecaster:
             self._incumbent, self.margin, ill_posed)
         ours = errors[self._incumbent]                  # and its own loss, for cut_wins
         self._losses = (origins, origin_losses(ours, np.ones_like(ours), self.samples_per_wave))
-        self.change = change_origin(origin_losses(errors[self._incumbent], errors[len(
-            self.candidates)], self.samples_per_wave), origins) if self.detect_changes else None
+        self.change = change_origin(origin_losses(ours, errors[len(self.candidates)],
+                                                  self.samples_per_wave),
+                                    origins) if self.detect_changes else None
 
     def _describe(self, wave):
         chosen = self.selected[wave]
@@ -732,10 +733,18 @@ class AutoForecaster:
         count = check_int('n', n, 1)
         rng = random_source(seed)
         centre, half = self._band(steps, 0.9)
-        library = kept_library(self._path_library, self._fitted()['x'], steps, self.error_paths,
-                               self._path_scale, self.error_origins, self.samples_per_wave,
-                               self.naive_last, self._climate_window)
-        return draw_paths(centre, half, library, count, rng)
+        return draw_paths(centre, half, self._library(steps), count, rng)
+
+    def _library(self, steps):
+        """Return the paths' library over ``steps`` leads, kept while the history is."""
+        x = self._fitted()['x']
+        kept = self._path_library.get(steps)
+        if kept is None or kept[0] is not x:        # fitted or refitted since
+            kept = self._path_library[steps] = (x, path_library(*error_library(
+                x, steps, self.error_paths, self._path_scale, self.error_origins,
+                self.samples_per_wave, self.naive_last, self._climate_window),
+                self.samples_per_wave))
+        return kept[1]
 
     def modes(self, wave=1):
         """

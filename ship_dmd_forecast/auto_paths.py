@@ -40,11 +40,6 @@ def random_source(seed):
                          f'got {seed!r}') from error
 
 
-def _complete(error_paths, steps):
-    """Return which error paths (J,) cover the first ``steps`` leads."""
-    return ~np.any(np.isnan(error_paths[:, :steps]), axis=(1, 2))
-
-
 def error_library(x, steps, error_paths, path_scale, error_origins, samples_per_wave,
                   drifting, climate_window):
     """
@@ -78,7 +73,7 @@ def error_library(x, steps, error_paths, path_scale, error_origins, samples_per_
 
     """
     steps = check_int('steps', steps, 1)
-    complete = _complete(error_paths, steps)
+    complete = ~np.any(np.isnan(error_paths[:, :steps]), axis=(1, 2))
     if np.count_nonzero(complete) >= MIN_ERROR_PATHS:
         origins = error_origins[complete]
         age = (origins.max() - origins) / samples_per_wave
@@ -217,22 +212,3 @@ def draw_paths(forecast, half_width, library, count, rng):
     paths *= drawn[:, None, :] * (half_width / quantile)
     paths += forecast
     return paths
-
-
-def kept_library(kept, x, steps, error_paths, path_scale, error_origins, samples_per_wave,
-                 drifting, climate_window):
-    """
-    Return :func:`path_library` of :func:`error_library`, kept in ``kept`` per ``steps``.
-
-    The backtest paths' library is kept until the caller empties ``kept`` (a dict; at each
-    fit, which changes the error paths); the climatological one only while the history
-    ``x`` is the same object. The arguments are those of :func:`error_library`.
-    """
-    entry = kept.get(steps)
-    if entry is None or (entry[0] is not None and entry[0] is not x):
-        history = np.count_nonzero(_complete(error_paths, steps)) < MIN_ERROR_PATHS
-        library = path_library(*error_library(x, steps, error_paths, path_scale, error_origins,
-                                              samples_per_wave, drifting, climate_window),
-                               samples_per_wave)
-        entry = kept[steps] = (x if history else None, library)
-    return entry[1]

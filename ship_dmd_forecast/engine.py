@@ -257,7 +257,6 @@ class ForecastEngine:
         self._history_rows = 0            # grid rows the last published forecast rests on
         self._modes_fitted_at = None      # its model's fit time (monotonic) [s]
         self._modes_cost = 0.0            # CPU time it took [s]
-        self._leads = None                # auto: (key, text) of band_climatological
         waves_pending = int(math.ceil(c['now'] / c['refit_every'])) + 1
         self.skill = ForecastSkill(self.steps, self.grid.n, c['samples_per_wave'],
                                    max_pending=waves_pending, window=c['skill_window'])
@@ -552,7 +551,6 @@ class ForecastEngine:
         return 0 if self._jobs is None else self._jobs.processes_started
 
     def _refit(self):
-        self._leads = None                  # the model changes from here on
         stamps, window = self.grid.ring.window()
         start = time.perf_counter()
         lower = upper = None
@@ -597,7 +595,6 @@ class ForecastEngine:
 
     def _reissue(self):
         """Issue the forecast again from the newest row with the last refit's models."""
-        self._leads = None
         stamps, window = self.grid.ring.window()
         start = time.perf_counter()
         try:
@@ -696,22 +693,10 @@ class ForecastEngine:
         values += [('method', self.config['method']), ('choice', self.choice),
                    ('history_waves', f'{waves:.1f}')]
         if self.config['method'] == 'auto':
-            values.append(('band_climatological', self._climatological_leads()))
+            values.append(('band_climatological', climatological_leads(
+                self.model, self.steps, self.names, self.grid.dt)))
             age = (None if self._modes_fitted_at is None
                    else time.monotonic() - self._modes_fitted_at)
             values += [('modes_age_s', fmt(age)),
                        ('modes_cpu_ms', fmt(self._modes_cost * 1e3))]
         return values
-
-    def _climatological_leads(self):
-        """
-        Return :func:`climatological_leads` of the model, kept until the model changes.
-
-        The model changes only in a refit, a re-issue or a rebuild, each of which drops the
-        text; between them every report (each ``diagnostics_period_s``) reuses it.
-        """
-        key = (self.steps, tuple(self.names), self.grid.dt)
-        if self._leads is None or self._leads[0] != key:
-            self._leads = (key, climatological_leads(self.model, self.steps, self.names,
-                                                     self.grid.dt))
-        return self._leads[1]

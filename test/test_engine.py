@@ -249,7 +249,7 @@ def test_auto_bands_from_the_first_forecast_and_the_history_they_rest_on():
 
 
 def test_auto_band_climatological_report_follows_every_refit_and_reissue():
-    """The kept ``band_climatological`` text is the one computed afresh at every report."""
+    """The ``band_climatological`` text is that of the model in use at every report."""
     from ship_dmd_forecast.health import climatological_leads
     engine = make(method='auto', history_waves=16, now=4, interval_level=0.9, reissue_rows=8)
     results, texts = [], set()
