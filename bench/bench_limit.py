@@ -15,7 +15,9 @@ coverage of auto's 90 % band, and auto's median fit time (one BLAS thread).
 Usage: ``python bench/bench_limit.py [--bags 5415m_course_keeping] [--bag-paths DIR ...]
 [--windows 80] [--seed 3] [--auto-waves 64] [--sets default long] [--var-waves 256]
 [--profile WAVES] [--tree DIR]`` (``--sets long``: auto with
-``auto_selection.LONG_HISTORY_CANDIDATES``). ``--bag-paths`` takes bags not committed (e.g.
+``auto_selection.LONG_HISTORY_CANDIDATES`` at every history, ``short``: with
+``DEFAULT_CANDIDATES`` at every history; ``default`` switches between the two at
+``LONG_HISTORY_WAVES``). ``--bag-paths`` takes bags not committed (e.g.
 ``make_bags --only 5415m_course_keeping --seed 77 --out /tmp/x``; the configuration is
 chosen by the folder's name, ``5415m`` or ``kcs``). ``--profile W`` prints the cProfile of
 one auto fit on ``W`` waves. ``--tree`` imports ``ship_dmd_forecast`` from another checkout
@@ -71,6 +73,9 @@ def run_record(path, options):
         from ship_dmd_forecast import auto_selection
         sets['long'] = {'candidates': auto_selection.LONG_HISTORY_CANDIDATES,
                         'combine': auto_selection.LONG_HISTORY_COMBINE}
+    if 'short' in options.sets:
+        from ship_dmd_forecast.auto_selection import DEFAULT_CANDIDATES
+        sets['short'] = {'candidates': DEFAULT_CANDIDATES}
     autos = {(w, name): AutoForecaster(spw, now=max(NOWS), level=LEVEL, **sets[name])
              for w in options.auto_waves for name in options.sets}
     long_var = VAR(nts=LIMIT_MODEL.nts, lag_stride=LIMIT_MODEL.stride(spw),
@@ -139,8 +144,10 @@ def main():
     parser.add_argument('--windows', type=int, default=80)
     parser.add_argument('--seed', type=int, default=3)
     parser.add_argument('--auto-waves', nargs='+', type=int, default=[64])
-    parser.add_argument('--sets', nargs='+', default=['default'], choices=['default', 'long'],
-                        help='auto candidate sets: the default one, LONG_HISTORY_CANDIDATES')
+    parser.add_argument('--sets', nargs='+', default=['default'],
+                        choices=['default', 'long', 'short'],
+                        help='auto candidate sets: the default one, LONG_HISTORY_CANDIDATES, '
+                        'DEFAULT_CANDIDATES')
     parser.add_argument('--var-waves', type=int, default=256)
     parser.add_argument('--profile', type=int, default=None, metavar='WAVES')
     parser.add_argument('--tree', type=pathlib.Path, default=None)

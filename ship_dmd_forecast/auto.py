@@ -42,12 +42,12 @@ from .auto_climatology import (BLEND_LEADS, CLIMATE_STARTS_PER_WAVE, CLIMATE_WAV
                                no_skill_weight, slew_limited, smooth_lead_weights)
 from .auto_damping import damped, free_growth, MAX_GROWTH, prefix_spread
 from .auto_paths import draw_paths, error_library, path_library, random_source
-from .auto_selection import (backtest_origins, Candidate, CandidateModels, combination_weights,
+from .auto_selection import (backtest_origins, Candidate, candidate_sets, combination_weights,
                              COMBINE_POOL_LEADS, DEFAULT_CANDIDATES, DEFAULT_COMBINE,
-                             DEFAULT_MARGIN, MIN_TRAINING_WAVES, OVERFIT_RATIO, POOL_LEADS,
-                             pooled, prefix_means, select_per_wave)
+                             DEFAULT_MARGIN, LONG_HISTORY_WAVES, MIN_TRAINING_WAVES,
+                             OVERFIT_RATIO, POOL_LEADS, pooled, prefix_means, select_per_wave)
 from .baselines import modal_table, recursive_forecast
-from .validation import check_int, check_ridge, check_steps, validated_snapshots
+from .validation import check_int, check_steps, validated_snapshots
 
 __all__ = [
     'AutoForecaster', 'Candidate', 'DEFAULT_CANDIDATES', 'DEFAULT_MARGIN', 'DEFAULT_COMBINE',
@@ -68,9 +68,11 @@ class AutoForecaster:
     now : int, optional
         Longest forecast horizon in waves (default 4); backtests cover ``now`` waves.
     candidates : sequence of Candidate, optional
-        Delay models to choose from (default :data:`DEFAULT_CANDIDATES`); the combination of
-        the first ``combine`` (else the first) is the incumbent, and the naive forecast
-        (window mean or last value per variable) is always a candidate too.
+        Delay models to choose from (default: :data:`DEFAULT_CANDIDATES`, and from
+        ``long_history`` waves of snapshots on ``LONG_HISTORY_CANDIDATES`` with
+        ``combine=LONG_HISTORY_COMBINE``, ``docs/decisions/skill-v3.md#long-history-set``); the
+        combination of the first ``combine`` (else the first) is the incumbent, and the naive
+        forecast (window mean or last value per variable) is always a candidate too.
     level : float, optional
         Default coverage of :meth:`interval` (default 0.9).
     shrink : bool, optional
@@ -88,11 +90,17 @@ class AutoForecaster:
         After a change of dynamics detected on the backtests
         (:func:`ship_dmd_forecast.auto_change.change_origin`), fit on the history since it
         (default True).
+    long_history : float, optional
+        Waves of snapshots from which the default candidates are the long-history set
+        (default ``LONG_HISTORY_WAVES``; ``math.inf``: never; ignored with ``candidates``).
 
     Attributes
     ----------
     history : int
-        Leading samples that only feed lags (the largest candidate lag).
+        Leading samples that only feed lags (the largest lag of the candidates used below
+        ``long_history``); :attr:`minimum_samples` counts them.
+    candidates : tuple of Candidate
+        The candidates of the last fit (before one: those used below ``long_history``).
     steps : int
         Longest forecast, ``now * samples_per_wave``.
     choice : tuple of str
@@ -145,40 +153,26 @@ class AutoForecaster:
     """
 
     def __init__(self, samples_per_wave=32, now=4, candidates=None, level=0.9, shrink=False,
-                 margin=DEFAULT_MARGIN, combine=DEFAULT_COMBINE, detect_changes=True):
+                 margin=DEFAULT_MARGIN, combine=DEFAULT_COMBINE, detect_changes=True,
+                 long_history=LONG_HISTORY_WAVES):
         self.samples_per_wave = check_int('samples_per_wave', samples_per_wave, 2)
         self.now = check_int('now', now, 1)
-        self.candidates = tuple(DEFAULT_CANDIDATES if candidates is None else candidates)
-        if not self.candidates or not all(isinstance(c, Candidate) for c in self.candidates):
-            raise ValueError('candidates must be a non-empty sequence of Candidate')
-        for candidate in self.candidates:
-            check_int('nts', candidate.nts, 0)
-            check_int('lag_stride', candidate.lag_stride, 1)
-            check_ridge(candidate.ridge)
-            if candidate.training_waves is not None and not candidate.training_waves > 0:
-                raise ValueError(f'training_waves must be positive or None: {candidate}')
         self.level = self._check_level(level)
         self.shrink = bool(shrink)
         self.detect_changes = bool(detect_changes)
         if isinstance(margin, bool) or not np.isscalar(margin) or not margin >= 0:
             raise ValueError(f'margin must be a number >= 0, got {margin!r}')
         self.margin = float(margin)
-        self.combine = check_int('combine', combine, 0)
-        if self.combine > len(self.candidates):
-            raise ValueError(f'combine = {combine} exceeds the {len(self.candidates)} '
-                             'candidates')
-        if self.combine == 1:
-            self.combine = 0
-        self._models = CandidateModels(self.candidates, self.samples_per_wave)
-        self._lags = self._models.lags
+        # (fewest samples, CandidateModels, combine) of each candidate set, ascending
+        self._sets = candidate_sets(candidates, check_int('combine', combine, 0),
+                                    long_history, self.samples_per_wave)
+        self._use(0)
         self.history = self._models.history
         self.steps = self.now * self.samples_per_wave
         self._climate_window = CLIMATE_WAVES * self.samples_per_wave
         # the new forecast is one effective score: a quarter wave of leads
         # (docs/decisions/auto.md#effective-scores)
         self._block = EFFECTIVE_SCORE_LEADS * self.samples_per_wave / 32
-        # the naive forecast is len(candidates), the combination (if any) the one after
-        self._incumbent = len(self.candidates) + 1 if self.combine else 0
         self.weights = None
         self.dt = None
         self.choice = None
@@ -208,6 +202,13 @@ class AutoForecaster:
         """Return the configuration."""
         return (f'AutoForecaster(samples_per_wave={self.samples_per_wave}, now={self.now}, '
                 f'candidates={self.candidates!r}, level={self.level}, margin={self.margin})')
+
+    def _use(self, length):
+        """Take the candidate set of a history of ``length`` samples."""
+        _, self._models, self.combine = [s for s in self._sets if s[0] <= length][-1]
+        self.candidates, self._lags = self._models.candidates, self._models.lags
+        # the naive forecast is len(candidates), the combination (if any) the one after
+        self._incumbent = len(self.candidates) + 1 if self.combine else 0
 
     @staticmethod
     def _check_level(level):
@@ -265,7 +266,8 @@ class AutoForecaster:
         self._climate_cache = {}
         length, n = x.shape
         spw, steps = self.samples_per_wave, self.steps
-        origins = backtest_origins(length, self.history, steps, spw)
+        self._use(length)
+        origins = backtest_origins(length, self._models.history, steps, spw)
         coefficients = self._models.fit(x, origins)     # forgets the refits' Grams
         forecasts = self._models.forecast(x, origins, coefficients, steps)
         # Backtests: origins[1:], truth x[o + h - 1] for lead h where it exists.
@@ -291,7 +293,7 @@ class AutoForecaster:
         # intervals and the forecast are those of the damped forecasts of the models in use,
         # from the final origin and the calibration origins (docs/decisions/auto.md)
         rows = np.concatenate([[0], 1 + np.flatnonzero(
-            calibration_origins(origins[1:], length, self.history))])
+            calibration_origins(origins[1:], length, self._models.history))])
         count = len(self.candidates)
         growth, damped_forecasts = self._damp(
             x, origins[rows], [c[rows] for c in coefficients], forecasts[:count, rows],

@@ -15,7 +15,9 @@ Key decisions (each measured there):
 * Candidates :data:`DEFAULT_CANDIDATES`: the study's VAR baseline, a longer-memory VAR, the
   paper's 5415M ADMD setup in delay form and the study's VAR on the last 64 waves; the naive
   forecast is always added (``docs/decisions/auto.md#candidates``,
-  ``docs/decisions/skill-v3.md#recency``).
+  ``docs/decisions/skill-v3.md#recency``). From :data:`LONG_HISTORY_WAVES` waves of history
+  on, :data:`LONG_HISTORY_CANDIDATES`, whose incumbent has two waves of memory
+  (:func:`candidate_sets`, ``docs/decisions/skill-v3.md#long-history-set``).
 * The incumbent is the inverse-MSE combination of the two VARs, weights pooled over
   :data:`COMBINE_POOL_LEADS` leads so they are smooth in the lead (``#incumbent``).
 * Backtests strictly from the past, origins one wave apart; every training window's Gram
@@ -40,6 +42,7 @@ from scipy.linalg import lapack
 
 from .auto_calibration import newey_west_variance
 from .baselines import lag_rows, penalised_normal_equations, recursive_forecast
+from .validation import check_int, check_ridge
 
 #: Leads pooled on either side, in 32nds of a wave, for shrinkage.
 POOL_LEADS = 4
@@ -124,20 +127,75 @@ DEFAULT_CANDIDATES = (
     RECENT_CANDIDATE,
     SHORT_HISTORY_CANDIDATE,
 )
-#: A candidate set for long histories (``docs/decisions/skill-v3.md#candidates``), used with
-#: ``combine=LONG_HISTORY_COMBINE``: the incumbent combines lags to 1.5 and 2 waves on all
-#: the history with the study's VAR on the last 64 waves; the paper's ADMD in delay form and
-#: the study's VAR on all the history are the challengers. Not the default: its behaviour
-#: on short histories (12-24 waves) is not yet checked against the short-history targets.
+#: The candidate set of long histories (``docs/decisions/skill-v3.md#long-history-set``), used
+#: with ``combine=LONG_HISTORY_COMBINE``: the incumbent combines lags to 1.5 and 2 waves on all
+#: the history; the default set's challengers and its one-wave VAR on all the history are the
+#: challengers. ``AutoForecaster`` uses it from :data:`LONG_HISTORY_WAVES` waves on.
 LONG_HISTORY_CANDIDATES = (
     Candidate(nts=24, lag_stride=2),
     Candidate(nts=32, lag_stride=2),
-    Candidate(nts=16, lag_stride=2, training_waves=64),
     Candidate(nts=3, lag_stride=1, training_waves=8),
+    RECENT_CANDIDATE,
+    SHORT_HISTORY_CANDIDATE,
     Candidate(nts=16, lag_stride=2),
 )
 #: Members of the incumbent combination of :data:`LONG_HISTORY_CANDIDATES`.
-LONG_HISTORY_COMBINE = 3
+LONG_HISTORY_COMBINE = 2
+#: Waves of history (snapshots given, lag history included) from which
+#: ``AutoForecaster(candidates=None)`` uses :data:`LONG_HISTORY_CANDIDATES`: at 64 and 128
+#: waves of 5415M the default set is as good or better (the two-wave memory has 8.8 and 18
+#: training rows per regressor), at 256 the long set (35 rows) is better
+#: (``docs/decisions/skill-v3.md#long-history-set``).
+LONG_HISTORY_WAVES = 256
+
+
+def candidate_sets(candidates, combine, long_history, samples_per_wave):
+    """
+    Return the candidate sets of ``AutoForecaster`` by history length, checked.
+
+    Parameters
+    ----------
+    candidates : sequence of Candidate or None
+        The delay models. None: :data:`DEFAULT_CANDIDATES`, and from ``long_history`` waves
+        on :data:`LONG_HISTORY_CANDIDATES` with :data:`LONG_HISTORY_COMBINE` members.
+    combine : int
+        Members of the incumbent combination of ``candidates`` (0 or 1: none).
+    long_history : float
+        Waves of snapshots [waves] from which the long-history set is used, at least 8
+        (``math.inf``: never); ignored with ``candidates``.
+    samples_per_wave : int
+        Samples per encounter wave.
+
+    Returns
+    -------
+    list of tuple (int, CandidateModels, int)
+        Per set, ascending: the fewest snapshots [samples] it is used from (the first: 0),
+        its models, and its combination's members (0: none).
+
+    """
+    sets = [(DEFAULT_CANDIDATES if candidates is None else candidates, combine, 0)]
+    if candidates is None:
+        if isinstance(long_history, bool) or not isinstance(
+                long_history, (int, float, np.integer, np.floating)) or not long_history >= 8:
+            raise ValueError(f'long_history must be a number >= 8, got {long_history!r}')
+        if long_history < math.inf:
+            sets.append((LONG_HISTORY_CANDIDATES, LONG_HISTORY_COMBINE,
+                         math.ceil(long_history * samples_per_wave)))
+    out = []
+    for members, count, first in sets:
+        members = tuple(members)
+        if not members or not all(isinstance(c, Candidate) for c in members):
+            raise ValueError('candidates must be a non-empty sequence of Candidate')
+        for candidate in members:
+            check_int('nts', candidate.nts, 0)
+            check_int('lag_stride', candidate.lag_stride, 1)
+            check_ridge(candidate.ridge)
+            if candidate.training_waves is not None and not candidate.training_waves > 0:
+                raise ValueError(f'training_waves must be positive or None: {candidate}')
+        if count > len(members):
+            raise ValueError(f'combine = {count} exceeds the {len(members)} candidates')
+        out.append((first, CandidateModels(members, samples_per_wave), 0 if count == 1 else count))
+    return out
 
 
 def prefix_means(x, origins):
