@@ -41,6 +41,7 @@ from .auto_climatology import (BLEND_LEADS, CLIMATE_STARTS_PER_WAVE, CLIMATE_WAV
                                climatological_half_width, largest_step, MAX_STEP_RATIO,
                                no_skill_weight, slew_limited, smooth_lead_weights)
 from .auto_damping import damped, free_growth, MAX_GROWTH, prefix_spread
+from .auto_paper import PaperSetup, with_paper
 from .auto_paths import draw_paths, error_library, path_library, random_source
 from .auto_selection import (backtest_origins, Candidate, CandidateModels, combination_weights,
                              COMBINE_POOL_LEADS, DEFAULT_CANDIDATES, DEFAULT_COMBINE,
@@ -88,6 +89,11 @@ class AutoForecaster:
         After a change of dynamics detected on the backtests
         (:func:`ship_dmd_forecast.auto_change.change_origin`), fit on the history since it
         (default True).
+    paper : PaperSetup or None, optional
+        The paper's ADMD, blended into the forecast of the stationary variables on
+        histories shorter than 64 waves
+        (default :class:`ship_dmd_forecast.auto_paper.PaperSetup`, 5415M's; None: not used;
+        ``docs/decisions/auto.md#short-history-paper``).
 
     Attributes
     ----------
@@ -145,7 +151,8 @@ class AutoForecaster:
     """
 
     def __init__(self, samples_per_wave=32, now=4, candidates=None, level=0.9, shrink=False,
-                 margin=DEFAULT_MARGIN, combine=DEFAULT_COMBINE, detect_changes=True):
+                 margin=DEFAULT_MARGIN, combine=DEFAULT_COMBINE, detect_changes=True,
+                 paper=PaperSetup()):
         self.samples_per_wave = check_int('samples_per_wave', samples_per_wave, 2)
         self.now = check_int('now', now, 1)
         self.candidates = tuple(DEFAULT_CANDIDATES if candidates is None else candidates)
@@ -160,6 +167,9 @@ class AutoForecaster:
         self.level = self._check_level(level)
         self.shrink = bool(shrink)
         self.detect_changes = bool(detect_changes)
+        if paper is not None and not isinstance(paper, PaperSetup):
+            raise ValueError(f'paper must be a PaperSetup or None, got {paper!r}')
+        self.paper = paper
         if isinstance(margin, bool) or not np.isscalar(margin) or not margin >= 0:
             raise ValueError(f'margin must be a number >= 0, got {margin!r}')
         self.margin = float(margin)
@@ -309,6 +319,8 @@ class AutoForecaster:
         self._lead_weights = smooth_lead_weights(choice, len(self.candidates) + 1
                                                  + bool(self.combine), BLEND_LEADS * spw // 32)
         composed, climate = self._compose(x, used, models)
+        composed = with_paper(self.paper, x, used, composed, self.naive_last, self.history, spw,
+                              dt)
         # the models have shown skill where the backtests calibrate a band; elsewhere the
         # forecast hands over to climatology (docs/decisions/auto.md#short-history)
         valid = valid[backtests]
@@ -481,6 +493,8 @@ class AutoForecaster:
         models = (anchor + self._alpha * (final - anchor))[:, None]
         last = np.array([x.shape[0]])
         composed, climate = self._compose(x, last, models)
+        composed = with_paper(self.paper, x, last, composed, self.naive_last, self.history,
+                              self.samples_per_wave, dt)
         self.dt = float(dt)
         self._state = {'forecast': self._finish(x, last, composed, climate)[0],
                        'climate': climate[0], 'coefficients': coefficients,

@@ -49,6 +49,7 @@ import numpy as np
 from ship_dmd_forecast.admd import ADMD
 from ship_dmd_forecast.augmentation import history_length
 from ship_dmd_forecast.auto import AutoForecaster
+from ship_dmd_forecast.auto_paper import PaperSetup
 from ship_dmd_forecast.config import complete, max_gap_s, restarts, validate
 from ship_dmd_forecast.encounter import EncounterPeriodEstimator
 from ship_dmd_forecast.grid import GridResampler
@@ -240,7 +241,8 @@ class ForecastEngine:
         c = self.config
         if c['method'] == 'auto':
             return AutoForecaster(samples_per_wave=c['samples_per_wave'], now=c['now'],
-                                  level=c['interval_level'])
+                                  level=c['interval_level'],
+                                  paper=PaperSetup(c['niw'], c['nde'], c['nts'], c['stabilize']))
         return ADMD(nde=c['nde'], nts=c['nts'], stabilize=c['stabilize'])
 
     def _build_model(self):

@@ -6,8 +6,11 @@ import math
 import numpy as np
 import pytest
 
+from ship_dmd_forecast.admd import ADMD
+from ship_dmd_forecast.augmentation import history_length
 from ship_dmd_forecast.auto import AutoForecaster
 from ship_dmd_forecast.auto_climatology import CLIMATE_STARTS_PER_WAVE
+from ship_dmd_forecast.auto_paper import paper_weight, PaperSetup
 from ship_dmd_forecast.auto_paths import error_library, mixture_quantile, scenario_paths
 from test_auto_climatology import looped_effective_size
 
@@ -211,8 +214,9 @@ def test_steps_are_bounded_and_bands_are_finite_and_climatological_at_most(extra
 
 def test_without_calibrated_band_the_forecast_is_the_climatological_one():
     # at the minimum history the last horizon wave has no backtest: the forecast there is
-    # the history's mean plus its autocorrelation times the last deviation
-    model = AutoForecaster(samples_per_wave=SPW, now=4)
+    # the history's mean plus its autocorrelation times the last deviation (the naive row:
+    # without the paper's ADMD, which is the whole forecast at this history)
+    model = AutoForecaster(samples_per_wave=SPW, now=4, paper=None)
     x = coupled(model.minimum_samples, seed=71)
     model.fit(x, DT)
     assert model.climatological(model.steps)[-SPW:].all()
@@ -268,3 +272,46 @@ def test_sample_paths_over_refits_are_those_of_the_error_library_afresh():
                                           np.random.default_rng(seed), SPW)
                 np.testing.assert_array_equal(model.sample_paths(steps, 30, seed=seed), expected)
     assert regimes == {True, False}     # the backtest library and the climatological one
+
+
+def test_at_the_minimum_history_the_stationary_forecast_is_the_papers_admd():
+    # docs/decisions/auto.md#short-history-paper: at 8 waves the forecast of a stationary
+    # variable is the paper's ADMD on the last niw waves, fitted here by ADMD itself; a
+    # drifting variable (a random walk) keeps auto's own forecast
+    rng = np.random.default_rng(83)
+    setup = PaperSetup(niw=8, nde=2, nts=2)
+    model = AutoForecaster(samples_per_wave=SPW, now=2, paper=setup)
+    length = model.minimum_samples
+    x = np.column_stack([coupled(length, seed=83), np.cumsum(rng.standard_normal(length))])
+    model.fit(x, DT)
+    assert model.naive_last.tolist() == [False, False, True]
+    assert paper_weight(length, model.history, SPW) == 1.0
+    window = setup.niw * SPW + history_length(setup.nde, setup.nts)
+    admd = ADMD(nde=2, nts=2, stabilize=True).fit(x[-window:], DT).forecast(model.steps)
+    forecast = model.forecast(model.steps)
+    # the climatological hand-over and the step bound do not act on this history
+    assert not any('handing over' in wave for wave in model.choice)
+    path = np.concatenate([x[-1:], forecast])
+    assert np.all(np.abs(np.diff(path, axis=0)) < 3.0 * largest_recent_step(x))
+    np.testing.assert_allclose(forecast[:, :2], admd[:, :2], rtol=1e-10, atol=1e-10)
+    alone = AutoForecaster(samples_per_wave=SPW, now=2, paper=None).fit(x, DT)
+    np.testing.assert_array_equal(forecast[:, 2], alone.forecast(model.steps)[:, 2])
+    # a refit on the same history gives the same forecast
+    model.refit(x, DT)
+    np.testing.assert_allclose(model.forecast(model.steps), forecast, rtol=1e-9, atol=1e-9)
+
+
+def test_the_papers_weight_falls_linearly_and_long_histories_are_unchanged():
+    lags, full, end = 24, 24 + 1 + 8 * SPW, 24 + 64 * SPW
+    assert paper_weight(full, lags, SPW) == 1.0 and paper_weight(full - 9, lags, SPW) == 1.0
+    assert paper_weight((full + end) / 2, lags, SPW) == pytest.approx(0.5)
+    assert paper_weight(end, lags, SPW) == 0.0
+    # from 64 waves on auto is its own forecaster, bit for bit
+    assert AutoForecaster(samples_per_wave=SPW).history == lags
+    x = coupled(end, seed=89)
+    with_admd = AutoForecaster(samples_per_wave=SPW, now=2).fit(x, DT)
+    alone = AutoForecaster(samples_per_wave=SPW, now=2, paper=None).fit(x, DT)
+    np.testing.assert_array_equal(with_admd.forecast(2 * SPW), alone.forecast(2 * SPW))
+    np.testing.assert_array_equal(with_admd.interval(2 * SPW), alone.interval(2 * SPW))
+    with pytest.raises(ValueError, match='PaperSetup'):
+        AutoForecaster(paper=(8, 2, 2))
