@@ -14,17 +14,22 @@ of the VAR baseline (:class:`ship_dmd_forecast.baselines.VAR`, the study's) in t
 A second table gives the median over windows of the NRMSE averaged over all variables at
 NOW 1, 2 and 4 for both, the coverage of all variables, and the mean width and interval score
 (Gneiting & Raftery 2007) of the band over the 4 waves, in units of the history's standard
-deviation (all variables but constant ones). Prints Markdown.
+deviation (all variables but constant ones). ``--leads`` adds, per history, the NRMSE at
+single leads (0.25, 0.5, 1, 2, 3, 4 waves; RMS error over the windows over the record's
+standard deviation, mean of heave, roll and pitch: what an MPC's cost sees) of auto, the
+paper's ADMD (the bag's config: ``niw``, ``nde``, ``nts``, ``stabilize``, as ``method:
+paper`` runs it) and the window mean. Prints Markdown.
 
 Usage: ``python bench/bench_short_history.py [--windows 40] [--seed 7]
 [--bags 5415m_short_crested 5415m_course_keeping_noisy] [--histories 12 24 64]
-[--bag-root DIR] [--tree DIR] [--figure PNG]`` (``--bag-root``: bags simulated with
+[--bag-root DIR] [--tree DIR] [--figure PNG] [--leads]`` (``--bag-root``: bags simulated with
 another simulator seed, e.g. by ``ship_dmd_forecast.bagio.make_bags --out DIR --seed
 4242``; KCS bags report z as heave; ``--tree``: import ``ship_dmd_forecast`` from another
 checkout, e.g. the code before a change, to compare on the same windows; ``--figure``: skill
 and coverage against the history length, needs matplotlib).
 """
 import argparse
+import inspect
 import os
 import pathlib
 import sys
@@ -46,6 +51,8 @@ REPORTED = ('heave', 'roll', 'pitch')
 ALIASES = {'heave': 'z'}
 STEP_WAVES = 8
 STEP_LIMIT = 3.0
+#: Leads of ``--leads`` [samples]: 0.25, 0.5, 1, 2, 3 and 4 waves.
+LEADS = (8, 16, 32, 64, 96, 128)
 
 
 def arguments():
@@ -59,15 +66,26 @@ def arguments():
     parser.add_argument('--bag-root', type=pathlib.Path, default=ROOT / 'bags')
     parser.add_argument('--tree', type=pathlib.Path, default=None)
     parser.add_argument('--figure', type=pathlib.Path, default=None)
+    parser.add_argument('--leads', action='store_true')
     return parser.parse_args()
 
 
 def load(name, root):
-    """Return the grid values (T, n), the step [s] and the variable names of a bag."""
+    """Return the grid values (T, n), the step [s], the variable names and config of a bag."""
     from ship_dmd_forecast.evaluation.cli import load_bag, read_config
     config = read_config(ROOT / 'config' / f'{BAGS[name]}.yaml')
     series = load_bag(root / name, config)
-    return np.asarray(series.values, dtype=float), float(series.dt), list(series.names)
+    return (np.asarray(series.values, dtype=float), float(series.dt), list(series.names),
+            config)
+
+
+def paper_setup(config):
+    """Keyword giving auto the config's paper ADMD, where the code has it (else none)."""
+    if 'paper' not in inspect.signature(AutoForecaster).parameters:
+        return {}
+    from ship_dmd_forecast.auto_paper import PaperSetup
+    return {'paper': PaperSetup(config['niw'], config['nde'], config['nts'],
+                                config['stabilize'])}
 
 
 def step_ratio(history, forecast):
@@ -78,16 +96,18 @@ def step_ratio(history, forecast):
         return np.where(recent > 0, ahead / recent, np.where(ahead > 0, np.inf, 1.0))
 
 
-def run(values, dt, waves, windows, seed):
-    """Score auto and the VAR on ``windows`` windows with ``waves`` of history."""
+def run(values, dt, waves, windows, seed, config, leads=False):
+    """Score auto and the VAR (``leads``: the paper's ADMD too) on ``windows`` windows."""
     steps = NOW * SAMPLES_PER_WAVE
-    auto = AutoForecaster(SAMPLES_PER_WAVE, now=NOW, level=LEVEL)
+    auto = AutoForecaster(SAMPLES_PER_WAVE, now=NOW, level=LEVEL, **paper_setup(config))
+    paper = ADMD(config['nde'], config['nts'], stabilize=config['stabilize'])
+    window = config['niw'] * SAMPLES_PER_WAVE + history_length(config['nde'], config['nts'])
     length = max(auto.minimum_samples, waves * SAMPLES_PER_WAVE + auto.history)
     rng = np.random.default_rng(seed + 1000 * waves)
     ends = np.sort(rng.choice(np.arange(length, values.shape[0] - steps + 1), windows,
                               replace=False))
     out = {'step': [], 'band': [], 'inside': [], 'by_wave': [], 'climate': [], 'auto': [],
-           'var': [], 'width': [], 'score': []}
+           'var': [], 'width': [], 'score': [], 'leads': []}
     for end in ends:
         history, truth = values[end - length:end], values[end:end + steps]
         auto.fit(history, dt)
@@ -118,6 +138,12 @@ def run(values, dt, waves, windows, seed):
                                   truth[:now * SAMPLES_PER_WAVE]) for now in NOWS])
         out['var'].append([nrmse(var[:now * SAMPLES_PER_WAVE], truth[:now * SAMPLES_PER_WAVE])
                            for now in NOWS])
+        if leads:
+            admd = paper.fit(history[-window:], dt).forecast(steps)
+            at = np.array(LEADS) - 1
+            out['leads'].append([(f[at] - truth[at]) / values.std(axis=0)
+                                 for f in (forecast, admd, np.broadcast_to(
+                                     history.mean(axis=0), truth.shape))])
     return {key: np.array(value) for key, value in out.items()}, length
 
 
@@ -126,12 +152,12 @@ def main():
     args = arguments()
     print(f'{args.windows} windows per bag and history, seed {args.seed}, bags '
           f'{", ".join(args.bags)} from {args.bag_root}; code from {args.tree or ROOT}\n')
-    rows, totals, summary, waves_rows = [], [], [], []
+    rows, totals, summary, waves_rows, lead_rows = [], [], [], [], []
     bags = [load(bag, args.bag_root) for bag in args.bags]
     names = bags[0][2]
     for waves in args.histories:
-        cells = [run(values, dt, waves, args.windows, args.seed + b)
-                 for b, (values, dt, _) in enumerate(bags)]
+        cells = [run(values, dt, waves, args.windows, args.seed + b, config, args.leads)
+                 for b, (values, dt, _, config) in enumerate(bags)]
         scores = {key: np.concatenate([cell[0][key] for cell in cells]) for key in cells[0][0]}
         length = cells[0][1]
         pick = [names.index(name if name in names else ALIASES[name]) for name in REPORTED]
@@ -147,6 +173,10 @@ def main():
                     f'{triple(scores["inside"][:, pick].mean(axis=0), ".3f")} | '
                     f'{triple(np.median(auto4, axis=0), ".3f")} | '
                     f'{triple(np.median(var4, axis=0), ".3f")} |')
+        if args.leads:
+            rms = np.sqrt(np.mean(scores['leads'][..., pick] ** 2, axis=0)).mean(axis=-1)
+            lead_rows.append(f'| {waves} waves | ' + ' | '.join(triple(r, '.3f') for r in rms)
+                             + ' |')
         summary.append((np.median(auto4, axis=0), np.median(var4, axis=0),
                         scores['inside'][:, pick].mean(axis=0)))
         for wave in range(NOW):
@@ -176,6 +206,12 @@ def main():
     print('| history | wave | auto | climatology |')
     print('|---|---|---|---|')
     print('\n'.join(waves_rows))
+    if args.leads:
+        print('\nNRMSE at the leads 0.25 / 0.5 / 1 / 2 / 3 / 4 waves (RMS over the windows over '
+              "the record's deviation, mean of heave, roll and pitch):\n")
+        print('| history | auto | paper ADMD | window mean |')
+        print('|---|---|---|---|')
+        print('\n'.join(lead_rows))
     if args.figure:
         figure(args.figure, args.histories, summary, args.bags)
 
@@ -208,6 +244,8 @@ if __name__ == '__main__':
         sys.path.insert(0, str(pathlib.Path(_tree).resolve()))
     import numpy as np  # noqa: E402  (after the thread setting and the tree)
 
+    from ship_dmd_forecast.admd import ADMD  # noqa: E402
+    from ship_dmd_forecast.augmentation import history_length  # noqa: E402
     from ship_dmd_forecast.auto import AutoForecaster  # noqa: E402
     from ship_dmd_forecast.baselines import VAR  # noqa: E402
     from ship_dmd_forecast.metrics import nrmse  # noqa: E402
