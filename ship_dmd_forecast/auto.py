@@ -319,12 +319,13 @@ class AutoForecaster:
         self._lead_weights = smooth_lead_weights(choice, len(self.candidates) + 1
                                                  + bool(self.combine), BLEND_LEADS * spw // 32)
         composed, climate = self._compose(x, used, models)
-        composed = with_paper(self.paper, x, used, composed, self.naive_last, self.history, spw,
-                              dt)
-        # the models have shown skill where the backtests calibrate a band; elsewhere the
-        # forecast hands over to climatology (docs/decisions/auto.md#short-history)
         valid = valid[backtests]
         observed = truth[backtests] + valid * anchors[rows[1:], None]
+        composed, self._paper_evidence = with_paper(
+            self.paper, x, used, composed, self.naive_last, self.history, spw, dt,
+            truth=(observed, valid))
+        # the models have shown skill where the backtests calibrate a band; elsewhere the
+        # forecast hands over to climatology (docs/decisions/auto.md#short-history)
         _, scores, cumulative = conformal_calibration(
             valid * (observed - composed[1:]), valid, used[1:], spw, self.now)
         calibrated = np.isfinite(conformal_factor(scores, cumulative, self.level))
@@ -493,8 +494,8 @@ class AutoForecaster:
         models = (anchor + self._alpha * (final - anchor))[:, None]
         last = np.array([x.shape[0]])
         composed, climate = self._compose(x, last, models)
-        composed = with_paper(self.paper, x, last, composed, self.naive_last, self.history,
-                              self.samples_per_wave, dt)
+        composed, _ = with_paper(self.paper, x, last, composed, self.naive_last, self.history,
+                                 self.samples_per_wave, dt, self._paper_evidence)
         self.dt = float(dt)
         self._state = {'forecast': self._finish(x, last, composed, climate)[0],
                        'climate': climate[0], 'coefficients': coefficients,

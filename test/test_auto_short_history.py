@@ -10,7 +10,7 @@ from ship_dmd_forecast.admd import ADMD
 from ship_dmd_forecast.augmentation import history_length
 from ship_dmd_forecast.auto import AutoForecaster
 from ship_dmd_forecast.auto_climatology import CLIMATE_STARTS_PER_WAVE
-from ship_dmd_forecast.auto_paper import paper_weight, PaperSetup
+from ship_dmd_forecast.auto_paper import paper_evidence, paper_weight, PaperSetup
 from ship_dmd_forecast.auto_paths import error_library, mixture_quantile, scenario_paths
 from test_auto_climatology import looped_effective_size
 
@@ -274,10 +274,11 @@ def test_sample_paths_over_refits_are_those_of_the_error_library_afresh():
     assert regimes == {True, False}     # the backtest library and the climatological one
 
 
-def test_at_the_minimum_history_the_stationary_forecast_is_the_papers_admd():
+def test_at_the_minimum_history_the_stationary_forecast_blends_in_the_papers_admd():
     # docs/decisions/auto.md#short-history-paper: at 8 waves the forecast of a stationary
-    # variable is the paper's ADMD on the last niw waves, fitted here by ADMD itself; a
-    # drifting variable (a random walk) keeps auto's own forecast
+    # variable is auto's blended with the paper's ADMD on the last niw waves (fitted here by
+    # ADMD itself) by the backtests' evidence (the history's weight is 1); a drifting
+    # variable (a random walk) keeps auto's own forecast
     rng = np.random.default_rng(83)
     setup = PaperSetup(niw=8, nde=2, nts=2)
     model = AutoForecaster(samples_per_wave=SPW, now=2, paper=setup)
@@ -288,17 +289,46 @@ def test_at_the_minimum_history_the_stationary_forecast_is_the_papers_admd():
     assert paper_weight(length, model.history, SPW) == 1.0
     window = setup.niw * SPW + history_length(setup.nde, setup.nts)
     admd = ADMD(nde=2, nts=2, stabilize=True).fit(x[-window:], DT).forecast(model.steps)
+    alone = AutoForecaster(samples_per_wave=SPW, now=2, paper=None).fit(x, DT)
+    own = alone.forecast(model.steps)
     forecast = model.forecast(model.steps)
     # the climatological hand-over and the step bound do not act on this history
-    assert not any('handing over' in wave for wave in model.choice)
+    assert not any('handing over' in wave for wave in model.choice + alone.choice)
     path = np.concatenate([x[-1:], forecast])
     assert np.all(np.abs(np.diff(path, axis=0)) < 3.0 * largest_recent_step(x))
-    np.testing.assert_allclose(forecast[:, :2], admd[:, :2], rtol=1e-10, atol=1e-10)
-    alone = AutoForecaster(samples_per_wave=SPW, now=2, paper=None).fit(x, DT)
-    np.testing.assert_array_equal(forecast[:, 2], alone.forecast(model.steps)[:, 2])
+    weight = model._paper_evidence[:, :2]
+    assert np.all((weight >= 0) & (weight <= 1)) and np.ptp(weight) > 0.01
+    np.testing.assert_allclose(forecast[:, :2], (1 - weight) * own[:, :2] + weight * admd[:, :2],
+                               rtol=1e-10, atol=1e-10)
+    np.testing.assert_array_equal(forecast[:, 2], own[:, 2])
     # a refit on the same history gives the same forecast
     model.refit(x, DT)
     np.testing.assert_allclose(model.forecast(model.steps), forecast, rtol=1e-9, atol=1e-9)
+
+
+def test_the_papers_evidence_is_the_pooled_inverse_mse_weight():
+    # Bates-Granger weight of the second forecast, squared errors summed over the backtest
+    # origins and over the leads within a quarter wave, written out as loops; 1 where no
+    # backtest reaches a lead
+    rng = np.random.default_rng(5)
+    origins, steps, n = 6, 40, 2
+    composed, paper = rng.standard_normal((2, origins, steps, n))
+    observed = rng.standard_normal((origins - 1, steps, n))
+    valid = np.ones((origins - 1, steps, 1), dtype=bool)
+    valid[:, 30:] = False
+    valid[2, 20:] = False
+    weight = paper_evidence(composed, paper, observed * valid, valid, SPW)
+    radius = SPW // 4
+    for h in range(steps):
+        near = range(max(0, h - radius), min(steps, h + radius + 1))
+        for v in range(n):
+            sums = [sum((observed[j, k, v] - f[j + 1, k, v]) ** 2
+                        for j in range(origins - 1) for k in near if valid[j, k, 0])
+                    for f in (composed, paper)]
+            count = sum(valid[j, k, 0] for j in range(origins - 1) for k in near)
+            expected = 1.0 if count == 0 else (1 / sums[1]) / (1 / sums[0] + 1 / sums[1])
+            assert weight[h, v] == pytest.approx(expected, rel=1e-12)
+    assert np.all(weight[30 + radius + 1:] == 1.0)
 
 
 def test_the_papers_weight_falls_linearly_and_long_histories_are_unchanged():
