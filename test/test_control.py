@@ -9,7 +9,8 @@ from ship_dmd_forecast.control import HeaveCompensator, point_sensitivities, poi
 from ship_dmd_forecast.control.closed_loop import point_forecast, PointForecast, preview_at
 from ship_dmd_forecast.control.closed_loop import residual_from_commands, simulate, value_captured
 
-TIGHT = {'eps_abs': 1e-9, 'eps_rel': 1e-9, 'max_iter': 200000, 'polishing': True}
+TIGHT = {'eps_abs': 1e-9, 'eps_rel': 1e-9, 'max_iter': 200000, 'polishing': True,
+         'polish_refine_iter': 20}
 
 
 def test_point_motion_matches_scipy_rotation():
@@ -164,6 +165,29 @@ def test_perfect_preview_beats_no_preview_on_a_sinusoid():
     reactive = _closed_loop_rms(HeaveCompensator(**make), z, False)
     assert perfect < 0.25 * reactive
     assert perfect < 0.05 * np.std(z)
+
+
+@pytest.mark.parametrize('stroke_sd', [0.5, 3.0])
+def test_perfect_preview_reaches_the_clipping_bound_at_any_froude_scale(stroke_sd):
+    # no actuator within the stroke does better than p = clip(-z, -S, S) at every sample;
+    # with slack velocity and acceleration limits the perfect-preview MPC should reach that
+    # bound, at full scale as at model scale (lengths x s, times x sqrt(s)), where a solver
+    # tolerance in metres once left a 1:85 model at 0.05 of the motion with a slack stroke
+    ratios = []
+    for scale in (1.0, 1.0 / 85.2, 1e-3):
+        dt = 0.1 * np.sqrt(scale)
+        t = dt * np.arange(800)
+        z = scale * (1.5 * np.sin(2 * np.pi * t / (9.0 * np.sqrt(scale)))
+                     + 0.6 * np.sin(2 * np.pi * t / (5.3 * np.sqrt(scale)) + 1.0))
+        stroke = stroke_sd * np.std(z)
+        settings = {'horizon_s': 4.0 * np.sqrt(scale), 'stroke': stroke,
+                    'velocity': 10.0 * np.std(np.gradient(z, dt)),
+                    'acceleration': 10.0 * np.std(np.gradient(np.gradient(z, dt), dt))}
+        ratios.append(simulate(z, dt, settings, 'perfect', start=100)['rms_ratio'])
+        scored = z[100:]
+        bound = np.sqrt(np.mean(np.square(scored + np.clip(-scored, -stroke, stroke))))
+        assert ratios[-1] <= bound / np.sqrt(np.mean(np.square(scored))) + 0.005
+    np.testing.assert_allclose(ratios, ratios[0], rtol=1e-6)
 
 
 def test_band_limits_blend_preview_toward_no_preview():

@@ -14,7 +14,11 @@ Decisions (details in docs/control.md):
 - Actuator model: position and velocity states with a piecewise-constant acceleration
   input (a triple integrator whose jerk is not limited), plus an optional first-order lag
   from the commanded to the actual position. The QP is built once (P and A sparse); a step
-  updates q and the bounds and warm-starts from the shifted last solution.
+  updates q and the bounds and warm-starts from the last solution. OSQP sees it in units of
+  the limits (positions / S, velocities / V, accelerations / A, cost / S^2), so its
+  tolerances are fractions of the limits and a Froude-scaled model gets the full-scale
+  solution (with tolerances in metres a 1:85 model's perfect preview lost to no preview;
+  docs/control.md, section 3).
 - Limits are hard: they bound every step of the QP, and the returned acceleration is then
   projected onto the interval that keeps the next state inside the stroke, the velocity
   limit and the braking envelope (``|p + v|v|/(2A) + v dt/2| <= S``), which is invariant;
@@ -40,7 +44,8 @@ Z90 = 1.6448536269514722
 #: No-preview models of the point motion.
 NO_PREVIEW_MODELS = ('extrapolate', 'hold')
 
-#: OSQP settings (tolerances in metres; the limits do not rest on them, see the module notes).
+#: OSQP settings (tolerances as fractions of the limits, the QP being solved in their units;
+#: the limits do not rest on them, see the module notes).
 SOLVER_SETTINGS = {'eps_abs': 1e-3, 'eps_rel': 1e-3, 'max_iter': 4000, 'polishing': False,
                    'verbose': False, 'warm_starting': True, 'check_termination': 10}
 
@@ -230,9 +235,19 @@ class HeaveCompensator:
         self._P = (2.0 * sparse.block_diag(blocks_p, format='csc')).tocsc()
         self._q = np.zeros(self._A.shape[1])
         self._rate_weight = 2.0 * scale / self.acceleration ** 2
+        # the solver sees the QP in units of the limits: x = D x', rows divided by their
+        # limit, cost by S^2, so its tolerances are fractions of the limits at any scale
+        # (columns a, p, v[, y]; rows: dynamics of p, v[, y], then the bounds of a, p, v)
+        units = [self.acceleration, self.stroke, self.velocity, self.stroke][:blocks]
+        self._column_scale = np.repeat(units, n)
+        self._row_scale = 1.0 / np.repeat(units[1:] + units[:3], n)
+        column, row = sparse.diags(self._column_scale), sparse.diags(self._row_scale)
+        self._l, self._u = self._row_scale * self._l, self._row_scale * self._u
         self._solver = osqp.OSQP()
-        self._solver.setup(sparse.triu(self._P, format='csc'), self._q, self._A, self._l,
-                           self._u, **self.settings)
+        self._solver.setup(sparse.triu(column @ self._P @ column / self.stroke ** 2,
+                                       format='csc'),
+                           self._q, (row @ self._A @ column).tocsc(), self._l, self._u,
+                           **self.settings)
 
     @property
     def _residual_slice(self):
@@ -418,11 +433,13 @@ class HeaveCompensator:
         q[:] = 0.0
         q[self._residual_slice] = 2.0 * self._node_weight * predicted
         q[0] = -self._rate_weight * self.acceleration_state
+        q *= self._column_scale / self.stroke ** 2
         first = np.zeros(self._dynamics_rows)
         n = self.nodes
         first[0], first[n] = p0 + dt * v0, v0
         if self._lag is not None:
             first[2 * n] = self._lag_first * self.actual_position
+        first *= self._row_scale[:self._dynamics_rows]
         self._l[:self._dynamics_rows] = first
         self._u[:self._dynamics_rows] = first
         self._solver.update(q=q, l=self._l, u=self._u)
@@ -436,7 +453,7 @@ class HeaveCompensator:
             return None
         if status != 'solved':
             self.counters['inaccurate'] += 1
-        return float(result.x[0])
+        return float(result.x[0]) * self.acceleration
 
     # -- safety ----------------------------------------------------------------------------
     def _braking(self, position, velocity):
