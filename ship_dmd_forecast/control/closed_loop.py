@@ -12,7 +12,8 @@ an offline :func:`simulate` run).
   heave / roll / pitch forecast (the band's half-width is the sum of the three half-widths
   times the point's sensitivities, an upper bound for a linearised band).
 - :func:`preview_at` turns the latest forecast into the compensator's preview at the control
-  leads: interpolated in time, shifted by the measured point motion minus the forecast at
+  leads: interpolated in time from the forecast's own start (:func:`forecast_start`, its
+  value at the issue time) on, shifted by the measured point motion minus the forecast at
   the measurement's time, the shift decaying over ``anchor_s`` (the forecast is up to a wave
   old), and past the forecast's end the band is infinite (``-inf`` to ``inf``: the
   compensator then uses its no-preview prediction there).
@@ -78,9 +79,44 @@ def point_forecast(issue_time_s, leads_s, heave_roll_pitch, point, lower=None, u
                          z - half_width, z + half_width)
 
 
+def forecast_start(forecast):
+    """
+    Return the forecast's value at its issue time [m], its own start.
+
+    The forecast's first sample lies a lead after its issue (one grid step for the node's), so
+    the motion between the last observation and that sample is not in ``values``; the
+    parabola through the first three samples (two: the line; one: that sample) extends the
+    forecast back to ``issue_time_s``. Its error for a sinusoid of frequency ``w`` sampled
+    every ``h`` is about ``(w h)^3`` of the amplitude (0.8 % for 5415M's grid).
+
+    Parameters
+    ----------
+    forecast : PointForecast
+        A forecast with at least one sample.
+
+    Returns
+    -------
+    float
+        The point motion at ``issue_time_s`` [m].
+
+    """
+    leads = forecast.leads_s[:3]
+    if leads[0] <= 0.0:
+        return float(forecast.values[0])
+    weights = [np.prod([-b / (a - b) for b in leads if b != a]) for a in leads]
+    return float(np.dot(weights, forecast.values[:leads.size]))
+
+
 def preview_at(forecast, now_s, leads_s, measured, measured_time_s, anchor_s=2.0):
     """
     Return the preview (and band) of ``forecast`` at ``now_s + leads_s``.
+
+    The forecast is a piecewise-linear curve through its start at the issue time
+    (:func:`forecast_start`) and its samples, held past its end. Anchored
+    (``anchor_s > 0``), it is shifted by the measured point motion minus that curve at the
+    measurement's time, the shift decaying as ``exp(-(t - measured_time_s) / anchor_s)``
+    for a target time ``t``: the measurement tells the forecast's error now, and that error
+    is correlated over about ``anchor_s``.
 
     Parameters
     ----------
@@ -104,10 +140,12 @@ def preview_at(forecast, now_s, leads_s, measured, measured_time_s, anchor_s=2.0
 
     """
     times = forecast.issue_time_s + forecast.leads_s
+    curve_times = np.r_[forecast.issue_time_s, times]
+    curve = np.r_[forecast_start(forecast), forecast.values]
     target = now_s + leads_s
-    preview = np.interp(target, times, forecast.values)
+    preview = np.interp(target, curve_times, curve)
     if anchor_s > 0.0:
-        shift = measured - np.interp(measured_time_s, times, forecast.values)
+        shift = measured - np.interp(measured_time_s, curve_times, curve)
         preview = preview + shift * np.exp(-(target - measured_time_s) / anchor_s)
     if forecast.lower is None:
         return preview, None, None
