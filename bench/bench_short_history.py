@@ -102,6 +102,7 @@ def run(values, dt, waves, windows, seed, config, leads=False):
     auto = AutoForecaster(SAMPLES_PER_WAVE, now=NOW, level=LEVEL, **paper_setup(config))
     paper = ADMD(config['nde'], config['nts'], stabilize=config['stabilize'])
     window = config['niw'] * SAMPLES_PER_WAVE + history_length(config['nde'], config['nts'])
+    deviation = values.std(axis=0)                  # the record's, scales the lead errors
     length = max(auto.minimum_samples, waves * SAMPLES_PER_WAVE + auto.history)
     rng = np.random.default_rng(seed + 1000 * waves)
     ends = np.sort(rng.choice(np.arange(length, values.shape[0] - steps + 1), windows,
@@ -141,7 +142,7 @@ def run(values, dt, waves, windows, seed, config, leads=False):
         if leads:
             admd = paper.fit(history[-window:], dt).forecast(steps)
             at = np.array(LEADS) - 1
-            out['leads'].append([(f[at] - truth[at]) / values.std(axis=0)
+            out['leads'].append([(f[at] - truth[at]) / deviation
                                  for f in (forecast, admd, np.broadcast_to(
                                      history.mean(axis=0), truth.shape))])
     return {key: np.array(value) for key, value in out.items()}, length
