@@ -18,10 +18,12 @@ deviation (all variables but constant ones). ``--leads`` adds, per history, the 
 single leads (0.25, 0.5, 1, 2, 3, 4 waves; RMS error over the windows over the record's
 standard deviation, mean of heave, roll and pitch: what an MPC's cost sees) of auto, the
 paper's ADMD (the bag's config: ``niw``, ``nde``, ``nts``, ``stabilize``, as ``method:
-paper`` runs it) and the window mean. Prints Markdown.
+paper`` runs it) and the window mean. A history of 0 waves is the node's first forecast:
+the paper's window, forecast by ``auto``'s start-up forecaster
+(:class:`ship_dmd_forecast.auto_startup.StartupForecaster`). Prints Markdown.
 
 Usage: ``python bench/bench_short_history.py [--windows 40] [--seed 7]
-[--bags 5415m_short_crested 5415m_course_keeping_noisy] [--histories 12 24 64]
+[--bags 5415m_short_crested 5415m_course_keeping_noisy] [--histories 0 12 24 64]
 [--bag-root DIR] [--tree DIR] [--figure PNG] [--leads]`` (``--bag-root``: bags simulated with
 another simulator seed, e.g. by ``ship_dmd_forecast.bagio.make_bags --out DIR --seed
 4242``; KCS bags report z as heave; ``--tree``: import ``ship_dmd_forecast`` from another
@@ -99,11 +101,16 @@ def step_ratio(history, forecast):
 def run(values, dt, waves, windows, seed, config, leads=False):
     """Score auto and the VAR (``leads``: the paper's ADMD too) on ``windows`` windows."""
     steps = NOW * SAMPLES_PER_WAVE
-    auto = AutoForecaster(SAMPLES_PER_WAVE, now=NOW, level=LEVEL, **paper_setup(config))
+    if waves == 0:
+        from ship_dmd_forecast.auto_startup import StartupForecaster
+        auto = StartupForecaster(SAMPLES_PER_WAVE, now=NOW, level=LEVEL, **paper_setup(config))
+        length = auto.minimum_samples
+    else:
+        auto = AutoForecaster(SAMPLES_PER_WAVE, now=NOW, level=LEVEL, **paper_setup(config))
+        length = max(auto.minimum_samples, waves * SAMPLES_PER_WAVE + auto.history)
     paper = ADMD(config['nde'], config['nts'], stabilize=config['stabilize'])
     window = config['niw'] * SAMPLES_PER_WAVE + history_length(config['nde'], config['nts'])
     deviation = values.std(axis=0)                  # the record's, scales the lead errors
-    length = max(auto.minimum_samples, waves * SAMPLES_PER_WAVE + auto.history)
     rng = np.random.default_rng(seed + 1000 * waves)
     ends = np.sort(rng.choice(np.arange(length, values.shape[0] - steps + 1), windows,
                               replace=False))

@@ -48,7 +48,7 @@ from .auto_selection import (backtest_origins, Candidate, candidate_sets, combin
                              DEFAULT_MARGIN, LONG_HISTORY_WAVES, MIN_TRAINING_WAVES,
                              OVERFIT_RATIO, POOL_LEADS, pooled, prefix_means, select_per_wave)
 from .baselines import modal_table, recursive_forecast
-from .validation import check_int, check_steps, validated_snapshots
+from .validation import check_int, checked_steps, validated_snapshots
 
 __all__ = [
     'AutoForecaster', 'Candidate', 'DEFAULT_CANDIDATES', 'DEFAULT_MARGIN', 'DEFAULT_COMBINE',
@@ -615,12 +615,6 @@ class AutoForecaster:
             raise ValueError('call fit() before forecast(), interval() or modes()')
         return self._state
 
-    def _check(self, steps):
-        check_steps(steps)
-        if steps > self.steps:
-            raise ValueError(f'steps = {steps} exceeds now * samples_per_wave = {self.steps}')
-        return int(steps)
-
     def forecast(self, steps):
         """
         Forecast the ``steps`` samples after the last snapshot.
@@ -636,7 +630,7 @@ class AutoForecaster:
             Forecast in the units of the fitted snapshots.
 
         """
-        steps = self._check(steps)
+        steps = checked_steps(steps, self.steps)
         return self._fitted()['forecast'][:steps].copy()
 
     def interval(self, steps, level=None):
@@ -661,7 +655,7 @@ class AutoForecaster:
             forecast as far as needed to hold it.
 
         """
-        steps = self._check(steps)
+        steps = checked_steps(steps, self.steps)
         level = self.level if level is None else self._check_level(level)
         centre, half = self._band(steps, level)
         forecast = self._fitted()['forecast'][:steps]
@@ -709,7 +703,7 @@ class AutoForecaster:
             history's climatological band (or is not calibrated), so the band is the latter.
 
         """
-        steps = self._check(steps)
+        steps = checked_steps(steps, self.steps)
         level = self.level if level is None else self._check_level(level)
         return self._half_width(steps, level)[1]
 
@@ -745,7 +739,7 @@ class AutoForecaster:
             Before a :meth:`fit`, or on a bad ``steps``, ``n`` or ``seed``.
 
         """
-        steps = self._check(steps)
+        steps = checked_steps(steps, self.steps)
         count = check_int('n', n, 1)
         rng = random_source(seed)
         centre, half = self._band(steps, 0.9)

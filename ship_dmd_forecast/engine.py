@@ -50,6 +50,7 @@ from ship_dmd_forecast.admd import ADMD
 from ship_dmd_forecast.augmentation import history_length
 from ship_dmd_forecast.auto import AutoForecaster
 from ship_dmd_forecast.auto_paper import PaperSetup
+from ship_dmd_forecast.auto_startup import StartupForecaster
 from ship_dmd_forecast.config import complete, max_gap_s, restarts, validate
 from ship_dmd_forecast.encounter import EncounterPeriodEstimator
 from ship_dmd_forecast.grid import GridResampler
@@ -169,9 +170,11 @@ class ForecastEngine:
         """
         Rows needed before the first forecast.
 
-        ``paper``: the whole window. ``auto``: its minimum (8 waves and the lags); it then
-        fits on all the rows held, up to :attr:`window_length`, so a long history does not
-        delay the first forecast (64 waves of 5415M are 17 minutes).
+        ``paper``: the whole window. ``auto``: the smaller of its start-up forecast's (the
+        paper's window, :mod:`ship_dmd_forecast.auto_startup`), issued until the history's
+        first selection is in, and its own (8 waves and the lags); it then fits on all the
+        rows held, up to :attr:`window_length`, so a long history does not delay the first
+        forecast (64 waves of 5415M are 17 minutes).
         """
         return self._sizes()[1]
 
@@ -181,7 +184,7 @@ class ForecastEngine:
             sizing = self._make_model()     # cheap: candidates and lags only
             window = max(c['samples_per_wave'] * c['history_waves'] + sizing.history,
                          sizing.minimum_samples)
-            return window, sizing.minimum_samples
+            return window, min(sizing.minimum_samples, self._make_startup().minimum_samples)
         window = c['samples_per_wave'] * c['niw'] + history_length(c['nde'], c['nts'])
         return window, window
 
@@ -245,11 +248,20 @@ class ForecastEngine:
                                   paper=PaperSetup(c['niw'], c['nde'], c['nts'], c['stabilize']))
         return ADMD(nde=c['nde'], nts=c['nts'], stabilize=c['stabilize'])
 
+    def _make_startup(self):
+        c = self.config
+        return StartupForecaster(samples_per_wave=c['samples_per_wave'], now=c['now'],
+                                 level=c['interval_level'],
+                                 paper=PaperSetup(c['niw'], c['nde'], c['nts'], c['stabilize']))
+
     def _build_model(self):
         c = self.config
         if c['method'] == 'auto' and self._jobs is None:
             self._jobs = SelectionWorker(self._worker, c['blas_threads'])
         self.model = self._make_model()
+        # auto: the forecast until the segment's first selection is in; the model in use
+        self._startup = self._make_startup() if c['method'] == 'auto' else None
+        self._in_use = self.model
         self._generation += 1
         self._selected_on = None          # grid segment of the model's full (backtested) fit
         self._refits_since_selection = 0
@@ -278,6 +290,9 @@ class ForecastEngine:
         model.forecast(self.steps)
         if self.config['method'] == 'auto':
             model.interval(self.steps)
+            startup = self._make_startup().fit(rng.standard_normal((self.window_length,
+                                                                    self.grid.n)), 1.0)
+            startup.interval(self.steps)
         model.modes()
 
     def reconfigure(self, changes):
@@ -462,9 +477,9 @@ class ForecastEngine:
         about half a second, a hundred refits, so a job computes it only when its last cost
         is at most ``modes_cpu_share`` of the time since (its age is in the diagnostics).
         """
-        if self.config['method'] == 'auto':
+        if self.config['method'] == 'auto' and self._in_use is not self._startup:
             return self._modes_table
-        table, error = finite_modes(self.model)
+        table, error = finite_modes(self._in_use)
         if error is not None:
             self.modes_failures += 1
             self.last_error = error
@@ -483,7 +498,7 @@ class ForecastEngine:
         stamps, window = self.grid.ring.window()
         if self.resets != self._quiescence_resets:
             self._quiescence_records, self._quiescence_resets = {}, self.resets
-        model = self.model if self.config['method'] == 'auto' else None
+        model = self._in_use if self.config['method'] == 'auto' else None
         return quiescence_report(model, window, self.names, self.grid.dt, self.steps,
                                  self.config, self.encounter_period, seed=self.grid.rows,
                                  records=self._quiescence_records,
@@ -558,22 +573,29 @@ class ForecastEngine:
         lower = upper = None
         auto = self.config['method'] == 'auto'
         if auto:
-            self._adopt_selection()
-            if self._job is None and (self._selected_on != self.grid.segment or
-                                      self._refits_since_selection
-                                      >= self.config['reselect_every'] - 1):
+            self._adopt_selection()             # first: it may replace self.model
+        model = self.model
+        if auto:
+            selected = self._selected_on == self.grid.segment
+            if self._job is None and window.shape[0] >= self.model.minimum_samples and (
+                    not selected or self._refits_since_selection
+                    >= self.config['reselect_every'] - 1):
                 self._due = (self.grid.segment, window.copy())
-            if self._selected_on != self.grid.segment:
-                return None                 # the segment's first selection is running
+            if not selected:                # too short, or its first selection is running
+                if window.shape[0] < self._startup.minimum_samples:
+                    return None
+                model = self._startup
         try:
-            if auto:
-                self.model.refit(window, self.grid.dt)
+            if model is self._startup:
+                model.fit(window, self.grid.dt)
+            elif auto:
+                model.refit(window, self.grid.dt)
                 self._refits_since_selection += 1
             else:
-                self.model.fit(window, self.grid.dt)
-            values = self.model.forecast(self.steps)
+                model.fit(window, self.grid.dt)
+            values = model.forecast(self.steps)
             if auto:
-                lower, upper = self.model.interval(self.steps)
+                lower, upper = model.interval(self.steps)
         except (ValueError, np.linalg.LinAlgError) as error:
             self.fit_failures += 1
             self.last_error = f'fit failed: {error}'
@@ -582,7 +604,7 @@ class ForecastEngine:
         if result is None:
             return None
         self.last_error, self._selection_error = self._selection_error, None
-        self._history_rows = window.shape[0]
+        self._history_rows, self._in_use = window.shape[0], model
         training = window[-self.config['samples_per_wave'] * self.config['niw']:] \
             if self.config['method'] == 'paper' else window
         self.skill.add(self.grid.rows, values, self.grid.segment, baseline=training.mean(axis=0),
@@ -610,6 +632,7 @@ class ForecastEngine:
         result = self._result(stamps, values, lower, upper, start, reissued=True)
         if result is not None:
             self.reissued += 1
+            self._in_use = self.model
         return result
 
     def _result(self, stamps, values, lower, upper, start, reissued=False):
@@ -628,10 +651,15 @@ class ForecastEngine:
                               lower=lower, upper=upper, reissued=reissued)
 
     @property
+    def model_in_use(self):
+        """Return the model of the last forecast (``auto``: its start-up one until selected)."""
+        return self._in_use
+
+    @property
     def choice(self):
         """Return what the model in use chose per horizon wave, in words (``paper``: its setup)."""
         if self.config['method'] == 'auto':
-            return '; '.join(self.model.choice or ())
+            return '; '.join(self._in_use.choice or ())
         c = self.config
         return f"ADMD(NIW {c['niw']}, NDE {c['nde']}, NTS {c['nts']})"
 
@@ -696,7 +724,7 @@ class ForecastEngine:
                    ('history_waves', f'{waves:.1f}')]
         if self.config['method'] == 'auto':
             values.append(('band_climatological', climatological_leads(
-                self.model, self.steps, self.names, self.grid.dt)))
+                self._in_use, self.steps, self.names, self.grid.dt)))
             age = (None if self._modes_fitted_at is None
                    else time.monotonic() - self._modes_fitted_at)
             values += [('modes_age_s', fmt(age)),

@@ -29,6 +29,14 @@ def check_steps(steps):
         raise ValueError(f'steps must be a positive integer, got {steps!r}')
 
 
+def checked_steps(steps, most):
+    """Return ``steps`` as int: positive (:func:`check_steps`) and at most ``most``."""
+    check_steps(steps)
+    if steps > most:
+        raise ValueError(f'steps = {steps} exceeds now * samples_per_wave = {most}')
+    return int(steps)
+
+
 def validated_snapshots(snapshots, dt, history, batch):
     """
     Return ``snapshots`` as float64 after checking shape, length and finiteness.

@@ -237,8 +237,14 @@ def test_auto_bands_from_the_first_forecast_and_the_history_they_rest_on():
     rows = round((first.stamp_ns - first.first_stamp_ns) / (first.dt * NS)) + 1
     assert float(report['history_waves']) == pytest.approx(rows / 32, abs=0.05)
     assert rows >= engine.minimum_rows and float(report['history_waves']) < 16
+    # the first forecast comes with the paper's (its window: niw = 2 waves and nts = 2
+    # samples), from the start-up forecaster, before auto's own minimum and first selection
+    assert rows == 2 * 32 + 2 < engine.model.minimum_samples
+    assert engine.model_in_use is not engine.model and 'start-up' in report['choice']
+    assert engine.fit_failures == 0
     # where the model says its band is climatological, the report names those variables
-    where = engine.model.climatological(engine.steps)
+    where = engine.model_in_use.climatological(engine.steps)
+    assert where.all()
     named = report['band_climatological']
     for name, column in zip(engine.names, where.T):
         assert (name in named) == bool(column.any()), (name, named)
@@ -246,6 +252,9 @@ def test_auto_bands_from_the_first_forecast_and_the_history_they_rest_on():
     assert len(results) >= 3
     for result in results:
         assert np.all(np.isfinite(result.lower)) and np.all(np.isfinite(result.upper))
+    # the selected model takes over once its backtests fit
+    assert engine.fit_failures == 0 and engine.model_in_use is engine.model
+    assert 'start-up' not in values(engine.status())['choice']
 
 
 def test_auto_band_climatological_report_follows_every_refit_and_reissue():
@@ -258,7 +267,7 @@ def test_auto_band_climatological_report_follows_every_refit_and_reissue():
         feed(engine, items[start:start + 7], results)
         for _ in range(2):              # a second report between two model changes
             named = values(engine.status())['band_climatological']
-            assert named == climatological_leads(engine.model, engine.steps, engine.names,
+            assert named == climatological_leads(engine.model_in_use, engine.steps, engine.names,
                                                  engine.grid.dt)
             texts.add(named)
     assert engine.reissued > 0 and engine.published >= 3 and 'not fitted' in texts
@@ -322,13 +331,17 @@ def test_auto_reissues_between_refits_from_the_newest_row():
     feed(every, items, issued)
     refits = [r for r in issued if not r.reissued]
     reissued = [r for r in issued if r.reissued]
-    assert len(refits) == len(at_refits) >= 5 and len(reissued) >= 7 * (len(refits) - 1)
+    # the start-up forecasts (before the first selection) are refitted every wave only
+    first = next(k for k, r in enumerate(issued) if r.reissued) - 1
+    assert len(refits) == len(at_refits) >= 5 and first >= 1
+    assert len(reissued) >= 7 * (len(refits) - first - 1)
     for a, b in zip(refits, at_refits):
         assert a.stamp_ns == b.stamp_ns
         assert np.array_equal(a.values, b.values) and np.array_equal(a.upper, b.upper)
-    # every 4 grid rows (the refit period, 32 rows, is 8 of them), each a new forecast
+    # from the selection on, every 4 grid rows (the refit period, 32 rows, is 8 of them)
     rows = np.diff([r.stamp_ns for r in issued]) / (issued[0].dt * NS)
-    np.testing.assert_allclose(rows, 4.0, atol=1e-6)
+    np.testing.assert_allclose(rows[:first], 32.0, atol=1e-6)
+    np.testing.assert_allclose(rows[first:], 4.0, atol=1e-6)
     for r in reissued:
         assert np.all(np.isfinite(r.values)) and r.lower is not None
         assert np.all(r.lower <= r.values) and np.all(r.values <= r.upper)

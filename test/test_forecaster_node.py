@@ -331,6 +331,8 @@ def test_forecasts_equal_the_offline_core_on_the_committed_bags(ros_context, bag
 def test_auto_method_equals_the_offline_auto_forecaster(ros_context, synthetic_bag):
     """With method auto the node publishes AutoForecaster's forecast and band, on schedule."""
     from ship_dmd_forecast.auto import AutoForecaster
+    from ship_dmd_forecast.auto_paper import PaperSetup
+    from ship_dmd_forecast.auto_startup import StartupForecaster
     # fed faster than real time: reissue_cpu_share 1 keeps every re-issue
     node = make_node(encounter_period=2.0, max_gap_s=0.25, method='auto', history_waves=12,
                      now=2, reselect_every=3, reissue_cpu_share=1.0)
@@ -345,13 +347,28 @@ def test_auto_method_equals_the_offline_auto_forecaster(ros_context, synthetic_b
         trajectories = node.pub_trajectory.messages
         refits = refit_trajectories(trajectories)
         assert len(refits) >= 5 and len(lower.messages) == len(trajectories)
-        # between refits the forecast goes out at every grid row (reissue_rows 1)
-        assert len(trajectories) >= 31 * len(refits)
+        # first the start-up forecasts, one per wave, until the first selection is in; from
+        # then on, between refits, the forecast goes out at every grid row (reissue_rows 1)
+        startups = next(k for k, t in enumerate(trajectories) if t is not refits[k]) - 1
+        assert startups >= 1
+        assert len(trajectories) - startups >= 31 * (len(refits) - startups)
+        c = node.engine.config
+        startup = StartupForecaster(samples_per_wave=32, now=2, level=0.9,
+                                    paper=PaperSetup(c['niw'], c['nde'], c['nts'],
+                                                     c['stabilize']))
         model = AutoForecaster(samples_per_wave=32, now=2, level=0.9)
         k = -1
-        for traj, low, high in zip(trajectories, lower.messages, upper.messages):
+        issued = zip(trajectories, lower.messages, upper.messages)
+        for n, (traj, low, high) in enumerate(issued):
             last = index[traj.header.stamp.sec * NS + traj.header.stamp.nanosec]
             window = series.values[max(0, last + 1 - capacity):last + 1]
+            if n < startups:
+                startup.fit(window, 2.0 / 32)
+                np.testing.assert_allclose([p.positions for p in traj.points],
+                                           startup.forecast(64), rtol=0, atol=1e-9)
+                np.testing.assert_allclose([p.positions for p in low.points],
+                                           startup.interval(64)[0], rtol=0, atol=1e-9)
+                continue
             if any(traj is refit for refit in refits):
                 k += 1
                 # every third refit uses a full backtest run on the window of the refit
