@@ -489,8 +489,9 @@ class ForecastEngine:
         """
         Return the calm-window status of the last refit: ``(level, message, key_values)``.
 
-        :func:`ship_dmd_forecast.quiescence.report` on the window just fitted (``auto``'s
-        scenario paths; ``paper`` has none and reports ``unavailable``), its probabilities
+        :func:`ship_dmd_forecast.quiescence.report` on the window just fitted (the scenario
+        paths of ``auto``'s model in use, its start-up one's at first; ``paper`` has none
+        and reports ``unavailable``), its probabilities
         recalibrated online against the outcomes of the earlier issues on this grid (a grid
         reset or rebuild starts that record afresh: its rows are no longer contiguous). Call
         it right after a forecast, as the node does.

@@ -184,7 +184,7 @@ def climatological_leads(model, steps, names, dt):
 
     Parameters
     ----------
-    model : AutoForecaster
+    model : AutoForecaster or StartupForecaster
         The model in use (``'not fitted'`` before its first fit).
     steps : int
         Forecast samples.

@@ -257,6 +257,23 @@ def test_auto_bands_from_the_first_forecast_and_the_history_they_rest_on():
     assert 'start-up' not in values(engine.status())['choice']
 
 
+def test_auto_starts_again_from_the_papers_window_after_a_gap_reset():
+    """After a reset the first forecast again comes at the paper's window, from start-up."""
+    engine = make(method='auto', history_waves=16, now=1, interval_level=0.9)
+    results = []
+    feed(engine, messages(0.0, 40.0, 2.0), results)
+    assert engine.model_in_use is engine.model           # selected before the gap
+    before = len(results)
+    feed(engine, messages(43.0, 70.0, 2.0), results)     # 3 s of silence: a gap reset
+    assert engine.resets == 1
+    first = results[before]
+    rows = round((first.stamp_ns - first.first_stamp_ns) / (first.dt * NS)) + 1
+    assert rows == 2 * 32 + 2 and first.lower is not None   # niw 2 waves, nts 2 samples
+    starts = [r for r in results[before:] if not r.reissued]
+    assert len(starts) >= 2 and engine.fit_failures == 0
+    assert engine.model_in_use is engine.model           # and selected again
+
+
 def test_auto_band_climatological_report_follows_every_refit_and_reissue():
     """The ``band_climatological`` text is that of the model in use at every report."""
     from ship_dmd_forecast.health import climatological_leads
