@@ -9,8 +9,9 @@ first selection; the paper's ADMD forecasts from its 8-wave window (259 samples)
 controller fed ``auto`` ran without preview for those 2.4 waves after every start and every
 reset, and lost to one fed the paper's ADMD (``docs/control.md``, the start-up gap).
 :class:`StartupForecaster` fills them: the paper's ADMD for every variable (on its 8-wave
-window it also extrapolates the positions better than their last value), ``auto``'s step
-bound, and a climatological band, since no backtest has shown skill yet: a random walk's for
+window it also extrapolates the positions better than their last value), weighed against the
+climatological forecast by its own backtests once the history holds some, ``auto``'s step
+bound, and a climatological band, since ``auto``'s backtests are not in yet: a random walk's for
 the drifting variables, the history's spread about the climatological forecast anchored on
 the last value for the others (``docs/decisions/auto.md#start-up``).
 """
@@ -22,7 +23,7 @@ from .auto_climatology import (CLIMATE_STARTS_PER_WAVE, CLIMATE_WAVES, climatolo
                                climatological_forecast, climatological_half_width,
                                effective_size, largest_step, linear_quantile, MAX_STEP_RATIO,
                                slew_limited)
-from .auto_paper import PaperSetup
+from .auto_paper import paper_evidence, PaperSetup
 from .auto_paths import draw_paths, error_library, path_library, random_source
 from .auto_selection import MIN_TRAINING_WAVES
 from .validation import check_int, checked_steps, validated_snapshots
@@ -76,6 +77,28 @@ def anchored_half_width(x, steps, level):
     return half
 
 
+def admd_evidence(climate, admd, x, origins, samples_per_wave):
+    """
+    Weight (H, n) of the ADMD against the anchored climatological forecast, from backtests.
+
+    ``climate`` and ``admd`` (J, H, n) are the two forecasts from ``origins`` (the final one
+    first, then the backtest origins, whose truth is in ``x`` where the lead is inside it).
+    :func:`~ship_dmd_forecast.auto_paper.paper_evidence`, the inverse-MSE weight pooled over
+    leads; past the longest lead a backtest reaches, the weight of that lead (1 where no
+    backtest is scored: the paper's forecast, untested).
+    """
+    steps = climate.shape[1]
+    index = origins[1:, None] + np.arange(steps)
+    valid = (index < x.shape[0])[..., None]                               # (J-1, H, 1)
+    if not valid.any():
+        return np.ones(climate.shape[1:])
+    observed = np.where(valid, x[np.minimum(index, x.shape[0] - 1)], 0.0)
+    weight = paper_evidence(climate, admd, observed, valid, samples_per_wave)
+    reach = int(np.flatnonzero(valid.any(axis=(0, 2)))[-1])
+    weight[reach + 1:] = weight[reach]
+    return weight
+
+
 class StartupForecaster:
     """
     The paper's ADMD with the climatological band, for the first waves of a history.
@@ -98,6 +121,9 @@ class StartupForecaster:
     drifting : ndarray of bool, shape (n,)
         After a fit, the variables whose climatology is a random walk
         (:func:`persistent_variables`).
+    weight : ndarray, shape (steps, n)
+        After a fit, the ADMD's weight in the forecast (:func:`admd_evidence`), the
+        anchored climatological forecast's being ``1 - weight``.
     choice : tuple of str
         What forecasts, in words (as ``AutoForecaster.choice``).
 
@@ -116,7 +142,7 @@ class StartupForecaster:
                                 + history_length(self.paper.nde, self.paper.nts))
         self.choice = (f"start-up: the paper's ADMD (NIW {self.paper.niw}, NDE "
                        f'{self.paper.nde}, NTS {self.paper.nts}), climatological band',)
-        self.drifting = None
+        self.drifting = self.weight = None
         self._admd = None
         self._state = None
 
@@ -139,13 +165,19 @@ class StartupForecaster:
         self._admd = ADMD(nde=self.paper.nde, nts=self.paper.nts,
                           stabilize=self.paper.stabilize).fit(x[-self.minimum_samples:], dt)
         self.drifting = persistent_variables(x, steps, spw)
-        origin = np.array([x.shape[0]])
-        forecast = self._admd.forecast(steps)
-        cap = MAX_STEP_RATIO * largest_step(x, origin, spw)
+        # the final origin first, then every quarter wave back to the ADMD's first window
+        origins = np.arange(x.shape[0], self.minimum_samples - 1, -max(1, spw // 4))
+        climate = climatological_forecast(x, origins, steps, self.drifting, x.shape[0])
+        admd = np.concatenate([self._admd.forecast(steps)[None], self.paper.forecasts(
+            x, origins[1:], spw, steps, dt)]) if origins.size > 1 else \
+            self._admd.forecast(steps)[None]
+        self.weight = admd_evidence(climate, admd, x, origins, spw)
+        forecast = self.weight * admd[0] + (1.0 - self.weight) * climate[0]
+        cap = MAX_STEP_RATIO * largest_step(x, origins[:1], spw)
         self._state = {
             'x': x,
             'forecast': slew_limited(forecast[None], x[-1:], cap)[0],
-            'climate': climatological_forecast(x, origin, steps, self.drifting, x.shape[0])[0],
+            'climate': climate[0],
             'half': {},
             'library': {},
         }

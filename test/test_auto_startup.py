@@ -51,8 +51,9 @@ def test_forecast_is_the_papers_admd():
     """Every variable, the position too: the ADMD on the last niw waves (fitted here)."""
     setup = PaperSetup(niw=8, nde=2, nts=2)
     startup = StartupForecaster(samples_per_wave=SPW, now=2, paper=setup)
-    x = ship_like(12 * SPW, seed=2)
+    x = ship_like(startup.minimum_samples, seed=2)      # no backtest yet: the ADMD alone
     startup.fit(x, DT)
+    np.testing.assert_array_equal(startup.weight, 1.0)
     np.testing.assert_array_equal(startup.drifting, [False, False, True])
     admd = ADMD(nde=2, nts=2, stabilize=True).fit(x[-startup.minimum_samples:], DT)
     expected = admd.forecast(2 * SPW)
@@ -136,3 +137,26 @@ def test_anchored_band_is_the_ar1_forecast_error_quantile():
     np.testing.assert_allclose(half, expected, rtol=0.05)
     # leads past half the history: no bound
     assert np.isinf(anchored_half_width(x[:30, None], 40, 0.9)[15:]).all()
+
+
+def test_backtests_weigh_the_admd_against_climatology():
+    """Past its window the ADMD is scored: trusted on a clean wave, not on white noise."""
+    startup = StartupForecaster(samples_per_wave=SPW, now=2)
+    wave = ship_like(startup.minimum_samples + 2 * SPW, seed=11)
+    startup.fit(wave, DT)
+    assert np.all(startup.weight[:, :2] > 0.9)          # heave, roll: the ADMD is near exact
+    noise = np.random.default_rng(12).standard_normal(wave.shape)
+    startup.fit(noise, DT)
+    assert np.median(startup.weight) < 0.5
+    # the forecast is the blend of the two; past the longest lead scored, that lead's weight
+    admd = ADMD(nde=2, nts=2, stabilize=True).fit(noise[-startup.minimum_samples:], DT)
+    # the climatological forecast mu + r(h) (x_T - mu), computed here
+    centred = noise - noise.mean(axis=0)
+    r = np.array([np.sum(centred[h:] * centred[:-h], axis=0) for h in range(1, 2 * SPW + 1)])
+    climate = noise.mean(axis=0) + r / np.sum(centred ** 2, axis=0) * centred[-1]
+    expected = startup.weight * admd.forecast(2 * SPW) + (1 - startup.weight) * climate
+    np.testing.assert_allclose(startup.forecast(2 * SPW), expected, rtol=0, atol=1e-9)
+    short = StartupForecaster(samples_per_wave=SPW, now=4)
+    short.fit(ship_like(short.minimum_samples + SPW, seed=13), DT)    # one wave of backtests
+    np.testing.assert_array_equal(short.weight[SPW:], np.broadcast_to(
+        short.weight[SPW - 1], short.weight[SPW:].shape))
