@@ -14,14 +14,15 @@ coverage of auto's 90 % band, and auto's median fit time (one BLAS thread).
 
 Usage: ``python bench/bench_limit.py [--bags 5415m_course_keeping] [--bag-paths DIR ...]
 [--windows 80] [--seed 3] [--auto-waves 64] [--sets default long] [--var-waves 256]
-[--profile WAVES] [--tree DIR]`` (``--sets long``: auto with
+[--profile WAVES] [--config YAML] [--tree DIR]`` (``--sets long``: auto with
 ``auto_selection.LONG_HISTORY_CANDIDATES`` at every history, ``short``: with
 ``DEFAULT_CANDIDATES`` at every history; ``default`` switches between the two at
 ``LONG_HISTORY_WAVES``). ``--bag-paths`` takes bags not committed (e.g.
 ``make_bags --only 5415m_course_keeping --seed 77 --out /tmp/x``; the configuration is
-chosen by the folder's name, ``5415m`` or ``kcs``). ``--profile W`` prints the cProfile of
-one auto fit on ``W`` waves. ``--tree`` imports ``ship_dmd_forecast`` from another checkout
-(code before a change).
+chosen by the folder's name, ``5415m`` or ``kcs``, unless ``--config`` names a parameter
+file for every record, e.g. a measured record converted by ``convert``). ``--profile W``
+prints the cProfile of one auto fit on ``W`` waves. ``--tree`` imports ``ship_dmd_forecast``
+from another checkout (code before a change).
 """
 import argparse
 import cProfile
@@ -42,11 +43,11 @@ LEVEL = 0.9
 STUDY_WAVES = 64
 
 
-def load(path):
-    """Return the grid values (T, n) and step [s] of a bag folder."""
+def load(path, config=None):
+    """Return the grid values (T, n) and step [s] of a bag folder (``config``: YAML path)."""
     from ship_dmd_forecast.evaluation.cli import load_bag, read_config
     case = 'kcs' if 'kcs' in path.name else '5415m'
-    series = load_bag(path, read_config(ROOT / 'config' / f'{case}.yaml'))
+    series = load_bag(path, read_config(config or ROOT / 'config' / f'{case}.yaml'))
     return series.values, float(series.dt)
 
 
@@ -63,7 +64,7 @@ def run_record(path, options):
     from ship_dmd_forecast.auto import AutoForecaster
     from ship_dmd_forecast.baselines import VAR
     from ship_dmd_forecast.evaluation.limit import fit_limit, LIMIT_MODEL, limit_forecasts
-    values, dt = load(path)
+    values, dt = load(path, options.config)
     spw, steps = SAMPLES_PER_WAVE, max(NOWS) * SAMPLES_PER_WAVE
     limit = fit_limit(values, spw)
     if limit is None:
@@ -123,10 +124,10 @@ def run_record(path, options):
     return out
 
 
-def profile(path, waves):
+def profile(path, waves, config=None):
     """Print where one auto fit on ``waves`` waves of a record spends its time."""
     from ship_dmd_forecast.auto import AutoForecaster
-    values, dt = load(path)
+    values, dt = load(path, config)
     model = AutoForecaster(SAMPLES_PER_WAVE, now=max(NOWS), level=LEVEL)
     window = values[-SAMPLES_PER_WAVE * waves - model.history:]
     model.fit(window, dt)                    # warm caches and imports
@@ -150,6 +151,8 @@ def main():
                         'DEFAULT_CANDIDATES')
     parser.add_argument('--var-waves', type=int, default=256)
     parser.add_argument('--profile', type=int, default=None, metavar='WAVES')
+    parser.add_argument('--config', type=pathlib.Path, default=None,
+                        help='parameter file of every record (default: by folder name)')
     parser.add_argument('--tree', type=pathlib.Path, default=None)
     options = parser.parse_args()
     if options.tree is not None:
@@ -165,7 +168,7 @@ def main():
     for path in paths:
         print(*run_record(path, options), sep='\n', flush=True)
     if options.profile:
-        profile(paths[0], options.profile)
+        profile(paths[0], options.profile, options.config)
 
 
 if __name__ == '__main__':

@@ -34,11 +34,12 @@ the raw and the recalibrated probabilities.
 Held out: every bag except the development windows (5415m_course_keeping origins before
 wave 160, looked at while writing this), and fresh records simulated with other seeds
 (``--fresh BAG:SEED:SECONDS``, default a 3600 s 5415M course keeping and a 600 s KCS irregular
-sea, seeds 7 and 11). ``--raw DIR`` keeps the per-origin probabilities and outcomes,
-``--from-raw DIR`` summarises them again without the forecasts. Usage:
-``python bench/bench_quiescence.py [--bags NAME ...] [--paths 200] [--spacing 0.5]
-[--fresh BAG:SEED:SECONDS ...] [--cache DIR] [--raw DIR] [--from-raw DIR]
-[--figure docs/quiescence/x.png]``.
+sea, seeds 7 and 11); ``--records BAG:CONFIG`` adds bags of other cases, each with its
+parameter file (a record without heave has the roll events only). ``--raw DIR`` keeps the
+per-origin probabilities and outcomes, ``--from-raw DIR`` summarises them again without the
+forecasts. Usage: ``python bench/bench_quiescence.py [--bags NAME ...] [--paths 200]
+[--spacing 0.5] [--fresh BAG:SEED:SECONDS ...] [--records BAG:CONFIG ...] [--cache DIR]
+[--raw DIR] [--from-raw DIR] [--figure docs/quiescence/x.png]``.
 """
 import argparse
 import math
@@ -99,15 +100,20 @@ def limit_level(x, wave):
 
 
 def events(values, names):
-    """Return (label, limits, T_op [waves], start within [waves] or None = now) per event."""
-    heave = 'heave' if 'heave' in names else 'z'
+    """
+    Return (label, limits, T_op [waves], start within [waves] or None = now) per event.
+
+    A record without heave (or z) has the roll events only.
+    """
+    heave = next((name for name in ('heave', 'z') if name in names), None)
     level = {name: limit_level(values[:, names.index(name)], SAMPLES_PER_WAVE)
-             for name in ('roll', heave)}
+             for name in ('roll', heave) if name}
     roll = parse_limits([f"roll dev {level['roll']:.6g}"])
-    heaves = parse_limits([f'{heave} dev {level[heave]:.6g}'])
-    return [('roll 1 wave', roll, 1, None), ('roll 2 waves', roll, 2, None),
-            ('heave 1 wave', heaves, 1, None),
-            ('roll window <= 1 wave', roll, 1, 1), ('roll window <= 2 waves', roll, 1, 2)]
+    table = [('roll 1 wave', roll, 1, None), ('roll 2 waves', roll, 2, None)]
+    if heave:
+        table.append(('heave 1 wave', parse_limits([f'{heave} dev {level[heave]:.6g}']), 1,
+                      None))
+    return table + [('roll window <= 1 wave', roll, 1, 1), ('roll window <= 2 waves', roll, 1, 2)]
 
 
 def independent_paths(forecaster, steps, count, rng):
@@ -388,8 +394,9 @@ def fresh_record(name, seed, duration_s, cache=None):
 
 
 def load(path, case):
-    """Return grid values, dt [s] and variable names of a bag with the case's configuration."""
-    config = read_config(ROOT / 'config' / f'{case}.yaml')
+    """Return grid values, dt [s] and variable names of a bag with a case name or YAML path."""
+    config = read_config(case if isinstance(case, pathlib.Path) else
+                         ROOT / 'config' / f'{case}.yaml')
     series = load_bag(path, config)
     return np.asarray(series.values, dtype=float), float(series.dt), list(config['variables'])
 
@@ -419,6 +426,9 @@ def records(args):
             yield restore(path)
         return
     specs = [(name, ROOT / 'bags' / name, name.split('_')[0]) for name in args.bags]
+    for spec in args.records:
+        path, config = (pathlib.Path(part) for part in spec.rsplit(':', 1))
+        specs.append((path.name, path, config))
     if args.development:
         specs = [('5415m_course_keeping', ROOT / 'bags' / '5415m_course_keeping', '5415m')]
     for spec in [] if args.development else args.fresh:
@@ -445,6 +455,9 @@ def main(argv=None):
     parser.add_argument('--spacing', type=float, default=0.5, help='origin spacing [waves]')
     parser.add_argument('--seed', type=int, default=1)
     parser.add_argument('--fresh', nargs='*', default=FRESH, help='BAG:SEED:SECONDS')
+    parser.add_argument('--records', nargs='*', default=[], metavar='BAG:CONFIG',
+                        help='other bags (e.g. a measured record converted by convert), '
+                        'each with its parameter file')
     parser.add_argument('--development', action='store_true',
                         help='only the development windows of 5415m_course_keeping')
     parser.add_argument('--raw', type=pathlib.Path,

@@ -24,11 +24,14 @@ the paper's window, forecast by ``auto``'s start-up forecaster
 
 Usage: ``python bench/bench_short_history.py [--windows 40] [--seed 7]
 [--bags 5415m_short_crested 5415m_course_keeping_noisy] [--histories 0 12 24 64]
-[--bag-root DIR] [--tree DIR] [--figure PNG] [--leads]`` (``--bag-root``: bags simulated with
-another simulator seed, e.g. by ``ship_dmd_forecast.bagio.make_bags --out DIR --seed
-4242``; KCS bags report z as heave; ``--tree``: import ``ship_dmd_forecast`` from another
-checkout, e.g. the code before a change, to compare on the same windows; ``--figure``: skill
-and coverage against the history length, needs matplotlib).
+[--bag-root DIR] [--config YAML] [--tree DIR] [--figure PNG] [--leads]`` (``--bag-root``: bags
+simulated with another simulator seed, e.g. by ``ship_dmd_forecast.bagio.make_bags --out DIR
+--seed 4242``; KCS bags report z as heave; ``--config``: the parameter file of every bag
+given, e.g. of a measured record converted by ``convert``, instead of the one chosen by the
+bag's name; a record without heave reports roll and pitch only; ``--tree``: import
+``ship_dmd_forecast`` from another checkout, e.g. the code before a change, to compare on the
+same windows; ``--figure``: skill and coverage against the history length, needs
+matplotlib).
 """
 import argparse
 import inspect
@@ -66,16 +69,17 @@ def arguments():
                         default=['5415m_short_crested', '5415m_course_keeping_noisy'])
     parser.add_argument('--histories', nargs='+', type=int, default=[12, 24, 64])
     parser.add_argument('--bag-root', type=pathlib.Path, default=ROOT / 'bags')
+    parser.add_argument('--config', type=pathlib.Path, default=None)
     parser.add_argument('--tree', type=pathlib.Path, default=None)
     parser.add_argument('--figure', type=pathlib.Path, default=None)
     parser.add_argument('--leads', action='store_true')
     return parser.parse_args()
 
 
-def load(name, root):
+def load(name, root, config_path=None):
     """Return the grid values (T, n), the step [s], the variable names and config of a bag."""
     from ship_dmd_forecast.evaluation.cli import load_bag, read_config
-    config = read_config(ROOT / 'config' / f'{BAGS[name]}.yaml')
+    config = read_config(config_path or ROOT / 'config' / f'{BAGS[name]}.yaml')
     series = load_bag(root / name, config)
     return (np.asarray(series.values, dtype=float), float(series.dt), list(series.names),
             config)
@@ -161,14 +165,16 @@ def main():
     print(f'{args.windows} windows per bag and history, seed {args.seed}, bags '
           f'{", ".join(args.bags)} from {args.bag_root}; code from {args.tree or ROOT}\n')
     rows, totals, summary, waves_rows, lead_rows = [], [], [], [], []
-    bags = [load(bag, args.bag_root) for bag in args.bags]
+    bags = [load(bag, args.bag_root, args.config) for bag in args.bags]
     names = bags[0][2]
+    reported = [name for name in REPORTED if name in names or ALIASES.get(name) in names]
+    shown = ' / '.join(reported)
     for waves in args.histories:
         cells = [run(values, dt, waves, args.windows, args.seed + b, config, args.leads)
                  for b, (values, dt, _, config) in enumerate(bags)]
         scores = {key: np.concatenate([cell[0][key] for cell in cells]) for key in cells[0][0]}
         length = cells[0][1]
-        pick = [names.index(name if name in names else ALIASES[name]) for name in REPORTED]
+        pick = [names.index(name if name in names else ALIASES[name]) for name in reported]
         step, band = scores['step'][:, pick], scores['band'][:, pick]
         auto4, var4 = scores['auto'][:, -1][:, pick], scores['var'][:, -1][:, pick]
 
@@ -198,7 +204,7 @@ def main():
                       f'{triple(mean_var, ".3f")} | '
                       f'{scores["inside"].mean():.3f} | {np.nanmean(scores["width"]):.3f} | '
                       f'{np.nanmean(scores["score"]):.3f} |')
-    print(f'Heave / roll / pitch ({len(args.bags)} x {args.windows} windows per row):\n')
+    print(f'{shown.capitalize()} ({len(args.bags)} x {args.windows} windows per row):\n')
     print('| history | step <= 3x | worst step | band / clim. band | coverage 90 % '
           '| NRMSE NOW 4 auto | NRMSE NOW 4 VAR |')
     print('|---|---|---|---|---|---|---|')
@@ -208,7 +214,7 @@ def main():
           '| width / sd | interval score / sd |')
     print('|---|---|---|---|---|---|')
     print('\n'.join(totals))
-    print('\nCoverage per horizon wave, heave / roll / pitch: the 90 % band of auto, and the '
+    print(f'\nCoverage per horizon wave, {shown}: the 90 % band of auto, and the '
           'plain climatological band of the last 64 waves (mean +- 90 % quantile of '
           '|x - mean|):\n')
     print('| history | wave | auto | climatology |')
@@ -216,22 +222,22 @@ def main():
     print('\n'.join(waves_rows))
     if args.leads:
         print('\nNRMSE at the leads 0.25 / 0.5 / 1 / 2 / 3 / 4 waves (RMS over the windows over '
-              "the record's deviation, mean of heave, roll and pitch):\n")
+              f"the record's deviation, mean of {', '.join(reported)}):\n")
         print('| history | auto | paper ADMD | window mean |')
         print('|---|---|---|---|')
         print('\n'.join(lead_rows))
     if args.figure:
-        figure(args.figure, args.histories, summary, args.bags)
+        figure(args.figure, args.histories, summary, args.bags, reported)
 
 
-def figure(path, histories, summary, bags):
+def figure(path, histories, summary, bags, reported=REPORTED):
     """Plot NRMSE at NOW 4 (auto, VAR) and coverage against the history length."""
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
     auto, var, inside = (np.array(values) for values in zip(*summary))
     fig, (skill, cover) = plt.subplots(1, 2, figsize=(9, 3.6))
-    for v, name in enumerate(REPORTED):
+    for v, name in enumerate(reported):
         line, = skill.plot(histories, auto[:, v], 'o-', label=f'{name} auto')
         skill.plot(histories, var[:, v], 's--', color=line.get_color(), label=f'{name} VAR')
         cover.plot(histories, inside[:, v], 'o-', color=line.get_color(), label=name)
