@@ -10,18 +10,22 @@ serve every method. Prints Markdown: per record the median over windows of the N
 averaged over variables at NOW 1 / 2 / 4 of ``auto`` fed each of ``--auto-waves`` waves
 before the origin, of the limit, their ratio, of a causal VAR 0..64 step 2 on the last
 ``--var-waves`` waves, of the study's VAR baseline (lags 0..32 step 2) on 64 waves, the
+paired mean over windows of ``log(auto / VAR 0..64)`` with its Newey-West standard error
+(windows in time order, bandwidth the most windows whose horizons overlap: medians of
+overlapping windows are noisy, the paired mean says whether auto trails that VAR), the
 coverage of auto's 90 % band, and auto's median fit time (one BLAS thread).
 
 Usage: ``python bench/bench_limit.py [--bags 5415m_course_keeping] [--bag-paths DIR ...]
 [--windows 80] [--seed 3] [--auto-waves 64] [--sets default long] [--var-waves 256]
-[--profile WAVES] [--tree DIR]`` (``--sets long``: auto with
+[--profile WAVES] [--tree DIR] [--save DIR]`` (``--sets long``: auto with
 ``auto_selection.LONG_HISTORY_CANDIDATES`` at every history, ``short``: with
 ``DEFAULT_CANDIDATES`` at every history; ``default`` switches between the two at
 ``LONG_HISTORY_WAVES``). ``--bag-paths`` takes bags not committed (e.g.
 ``make_bags --only 5415m_course_keeping --seed 77 --out /tmp/x``; the configuration is
 chosen by the folder's name, ``5415m`` or ``kcs``). ``--profile W`` prints the cProfile of
 one auto fit on ``W`` waves. ``--tree`` imports ``ship_dmd_forecast`` from another checkout
-(code before a change).
+(code before a change). ``--save DIR`` writes per record ``DIR/<folder>_<name>.npz``: the
+origins and every method's NRMSE per window and NOW, ``(windows, 3)``.
 """
 import argparse
 import cProfile
@@ -64,10 +68,11 @@ def run_record(path, options):
     from ship_dmd_forecast.baselines import VAR
     from ship_dmd_forecast.evaluation.limit import fit_limit, LIMIT_MODEL, limit_forecasts
     values, dt = load(path)
+    name = path.name if path.parent == ROOT / 'bags' else f'{path.parent.name}/{path.name}'
     spw, steps = SAMPLES_PER_WAVE, max(NOWS) * SAMPLES_PER_WAVE
     limit = fit_limit(values, spw)
     if limit is None:
-        return [f'| {path.name} | too short for a limit | | | | | | |']
+        return [f'| {name} | too short for a limit | | | | | | | | |']
     sets = {'default': {}}
     if 'long' in options.sets:            # absent from a tree before issue 24
         from ship_dmd_forecast import auto_selection
@@ -86,8 +91,8 @@ def run_record(path, options):
     first = max(values.shape[0] // 2, past)
     candidates = np.arange(first, values.shape[0] - steps + 1)
     if len(candidates) < options.windows:
-        return [f'| {path.name} | {len(candidates)} second-half origins hold {past} samples '
-                f'of history, {options.windows} wanted | | | | | | |']
+        return [f'| {name} | {len(candidates)} second-half origins hold {past} samples '
+                f'of history, {options.windows} wanted | | | | | | | | |']
     rng = np.random.default_rng(options.seed)
     origins = np.sort(rng.choice(candidates, options.windows, replace=False))
     table = {'limit': [scores(f, values[o:o + steps]) for o, f in zip(
@@ -109,16 +114,30 @@ def run_record(path, options):
             inside.append(((truth >= lo) & (truth <= hi)).mean())
         table[key], coverage[key], seconds[key] = rows, np.mean(inside), np.median(times)
     median = {key: np.median(rows, axis=0) for key, rows in table.items()}
+    # the most windows whose horizons share a sample: their errors are dependent
+    bandwidth = int(np.max(np.searchsorted(origins, origins + steps) - np.arange(len(origins))))
 
     def fmt(vector):
         return ' / '.join(f'{v:.3f}' for v in vector)
+
+    def paired(key):
+        from ship_dmd_forecast.auto_calibration import newey_west_variance
+        ratio = np.log(np.array(table[key]) / np.array(table['var_long'])).T      # (NOW, J)
+        error = np.sqrt(newey_west_variance(ratio, bandwidth))
+        return ' / '.join(f'{m:+.3f}+-{e:.3f}' for m, e in zip(ratio.mean(axis=1), error))
+    if options.save is not None:
+        options.save.mkdir(parents=True, exist_ok=True)
+        arrays = {'_'.join(map(str, k)) if isinstance(k, tuple) else k: np.array(v)
+                  for k, v in table.items()}
+        np.savez(options.save / f'{path.parent.name}_{path.name}.npz', origins=origins,
+                 bandwidth=bandwidth, **arrays)
     out = []
     for key in autos:
         ratio = median[key] / median['limit']
-        out.append(f'| {path.name} ({len(origins)} windows) | {key[0]} ({key[1]}) | '
+        out.append(f'| {name} ({len(origins)} windows) | {key[0]} ({key[1]}) | '
                    f'{fmt(median[key])} | '
                    f'{fmt(median["limit"])} | {" / ".join(f"{v:.2f}" for v in ratio)} | '
-                   f'{fmt(median["var_long"])} | {fmt(median["var_study"])} | '
+                   f'{fmt(median["var_long"])} | {paired(key)} | {fmt(median["var_study"])} | '
                    f'{coverage[key]:.3f} | {1e3 * seconds[key]:.0f} |')
     return out
 
@@ -151,6 +170,7 @@ def main():
     parser.add_argument('--var-waves', type=int, default=256)
     parser.add_argument('--profile', type=int, default=None, metavar='WAVES')
     parser.add_argument('--tree', type=pathlib.Path, default=None)
+    parser.add_argument('--save', type=pathlib.Path, default=None, metavar='DIR')
     options = parser.parse_args()
     if options.tree is not None:
         sys.path.insert(0, str(options.tree.resolve()))
@@ -159,9 +179,9 @@ def main():
           'over variables) at NOW 1 / 2 / 4; the limit is fitted on the first half (NOT '
           'causal)\n')
     print(f'| record | auto waves | auto | limit | auto / limit | VAR 0..64 on last '
-          f'{options.var_waves} waves | VAR (study) on {STUDY_WAVES} waves | auto 90 % '
-          'coverage | auto fit [ms] |')
-    print('|---|---|---|---|---|---|---|---|---|')
+          f'{options.var_waves} waves | log(auto / that VAR), paired | VAR (study) on '
+          f'{STUDY_WAVES} waves | auto 90 % coverage | auto fit [ms] |')
+    print('|---|---|---|---|---|---|---|---|---|---|')
     for path in paths:
         print(*run_record(path, options), sep='\n', flush=True)
     if options.profile:
