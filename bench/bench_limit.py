@@ -12,8 +12,10 @@ before the origin, of the limit, their ratio, of a causal VAR 0..64 step 2 on th
 ``--var-waves`` waves, of the study's VAR baseline (lags 0..32 step 2) on 64 waves, the
 paired mean over windows of ``log(auto / VAR 0..64)`` with its Newey-West standard error
 (windows in time order, bandwidth the most windows whose horizons overlap: medians of
-overlapping windows are noisy, the paired mean says whether auto trails that VAR), the
-coverage of auto's 90 % band, and auto's median fit time (one BLAS thread).
+overlapping windows are noisy, the paired mean says whether auto trails that VAR), the same
+for ``log(auto / limit)`` with its verdict on the target ``TARGET_RATIO`` (``above`` /
+``within`` when the mean lies more than 2 standard errors above / below ``log 1.05``, else
+``n.d.``), the coverage of auto's 90 % band, and auto's median fit time (one BLAS thread).
 
 Usage: ``python bench/bench_limit.py [--bags 5415m_course_keeping] [--bag-paths DIR ...]
 [--windows 80] [--seed 3] [--auto-waves 64] [--sets default long] [--var-waves 256]
@@ -46,6 +48,8 @@ NOWS = (1, 2, 4)
 LEVEL = 0.9
 #: Waves of history of the study's VAR baseline.
 STUDY_WAVES = 64
+#: Issue 24's target: auto within this factor of the limit's NRMSE.
+TARGET_RATIO = 1.05
 
 
 def load(path, config=None):
@@ -74,7 +78,7 @@ def run_record(path, options):
     spw, steps = SAMPLES_PER_WAVE, max(NOWS) * SAMPLES_PER_WAVE
     limit = fit_limit(values, spw)
     if limit is None:
-        return [f'| {name} | too short for a limit | | | | | | | | |']
+        return [f'| {name} | too short for a limit | | | | | | | | | |']
     sets = {'default': {}}
     if 'long' in options.sets:            # absent from a tree before issue 24
         from ship_dmd_forecast import auto_selection
@@ -94,7 +98,7 @@ def run_record(path, options):
     candidates = np.arange(first, values.shape[0] - steps + 1)
     if len(candidates) < options.windows:
         return [f'| {name} | {len(candidates)} second-half origins hold {past} samples '
-                f'of history, {options.windows} wanted | | | | | | | | |']
+                f'of history, {options.windows} wanted | | | | | | | | | |']
     rng = np.random.default_rng(options.seed)
     origins = np.sort(rng.choice(candidates, options.windows, replace=False))
     table = {'limit': [scores(f, values[o:o + steps]) for o, f in zip(
@@ -122,11 +126,17 @@ def run_record(path, options):
     def fmt(vector):
         return ' / '.join(f'{v:.3f}' for v in vector)
 
-    def paired(key):
+    def paired(key, reference, bound=None):
+        """Paired mean of ``log(key / reference)`` +- s.e. per NOW, verdict on ``bound``."""
         from ship_dmd_forecast.auto_calibration import newey_west_variance
-        ratio = np.log(np.array(table[key]) / np.array(table['var_long'])).T      # (NOW, J)
+        ratio = np.log(np.array(table[key]) / np.array(table[reference])).T      # (NOW, J)
         error = np.sqrt(newey_west_variance(ratio, bandwidth))
-        return ' / '.join(f'{m:+.3f}+-{e:.3f}' for m, e in zip(ratio.mean(axis=1), error))
+        cells = []
+        for m, e in zip(ratio.mean(axis=1), error):
+            verdict = ('' if bound is None else ' above' if m - 2 * e > bound
+                       else ' within' if m + 2 * e < bound else ' n.d.')
+            cells.append(f'{m:+.3f}+-{e:.3f}{verdict}')
+        return ' / '.join(cells)
     if options.save is not None:
         options.save.mkdir(parents=True, exist_ok=True)
         arrays = {'_'.join(map(str, k)) if isinstance(k, tuple) else k: np.array(v)
@@ -139,7 +149,9 @@ def run_record(path, options):
         out.append(f'| {name} ({len(origins)} windows) | {key[0]} ({key[1]}) | '
                    f'{fmt(median[key])} | '
                    f'{fmt(median["limit"])} | {" / ".join(f"{v:.2f}" for v in ratio)} | '
-                   f'{fmt(median["var_long"])} | {paired(key)} | {fmt(median["var_study"])} | '
+                   f'{paired(key, "limit", np.log(TARGET_RATIO))} | '
+                   f'{fmt(median["var_long"])} | {paired(key, "var_long")} | '
+                   f'{fmt(median["var_study"])} | '
                    f'{coverage[key]:.3f} | {1e3 * seconds[key]:.0f} |')
     return out
 
@@ -182,10 +194,11 @@ def main():
     print(f'held-out windows of the second half, seed {options.seed}; median NRMSE (mean '
           'over variables) at NOW 1 / 2 / 4; the limit is fitted on the first half (NOT '
           'causal)\n')
-    print(f'| record | auto waves | auto | limit | auto / limit | VAR 0..64 on last '
-          f'{options.var_waves} waves | log(auto / that VAR), paired | VAR (study) on '
-          f'{STUDY_WAVES} waves | auto 90 % coverage | auto fit [ms] |')
-    print('|---|---|---|---|---|---|---|---|---|---|')
+    print(f'| record | auto waves | auto | limit | auto / limit | log(auto / limit), paired, '
+          f'against {TARGET_RATIO}x | VAR 0..64 on last {options.var_waves} waves | '
+          f'log(auto / that VAR), paired | VAR (study) on {STUDY_WAVES} waves | '
+          f'auto 90 % coverage | auto fit [ms] |')
+    print('|---|---|---|---|---|---|---|---|---|---|---|')
     for path in paths:
         print(*run_record(path, options), sep='\n', flush=True)
     if options.profile:
