@@ -35,10 +35,21 @@ Held out: every bag except the development windows (5415m_course_keeping origins
 wave 160, looked at while writing this), and fresh records simulated with other seeds
 (``--fresh BAG:SEED:SECONDS``, default a 3600 s 5415M course keeping and a 600 s KCS irregular
 sea, seeds 7 and 11). ``--raw DIR`` keeps the per-origin probabilities and outcomes,
-``--from-raw DIR`` summarises them again without the forecasts. Usage:
+``--from-raw DIR`` summarises them again without the forecasts.
+
+After a start or a reset (``--history-waves 8 12 24``): the node's own calm-window report
+at the given history lengths. From a reset every ``--run-spacing`` waves, a
+:class:`ship_dmd_forecast.engine.ForecastEngine` (the record's ``config/<case>.yaml``,
+re-issues off, the selection inline, as a node on a free CPU) is fed the bag's messages in
+receive order; after each refit :func:`ship_dmd_forecast.quiescence.report` assesses the
+start-now events with the engine's model in use (its start-up one until the segment's first
+selection is in) and a record of the run's own issues, as ``ForecastEngine.quiescence``
+does, so the recalibration has only the outcomes since that reset. The refits whose window
+holds the given number of whole waves (8: the first, at start-up) are scored against the
+climatology of that same window. ``--history-waves`` is off by default. Usage:
 ``python bench/bench_quiescence.py [--bags NAME ...] [--paths 200] [--spacing 0.5]
 [--fresh BAG:SEED:SECONDS ...] [--cache DIR] [--raw DIR] [--from-raw DIR]
-[--figure docs/quiescence/x.png]``.
+[--figure docs/quiescence/x.png] [--history-waves 8 12 24 [--run-spacing 2]]``.
 """
 import argparse
 import math
@@ -190,6 +201,122 @@ def run_record(label, values, dt, names, args, first_origin_wave=0, last_origin_
             for name, row in out.items()}
 
 
+def engine_config(case, paths):
+    """Return the node's parameters of ``config/<case>.yaml``, ``paths``, no re-issues."""
+    import yaml
+    with open(ROOT / 'config' / f'{case}.yaml', encoding='utf-8') as stream:
+        params = yaml.safe_load(stream)['forecaster']['ros__parameters']
+    return {**params, 'reissue_rows': 0, 'quiescence_paths': paths}
+
+
+def reset_run(messages, config, table, waves, names):
+    """
+    Feed one run of messages to a new engine; return its scored issues at ``waves``.
+
+    After each refit, every event of ``table`` is assessed by
+    :func:`ship_dmd_forecast.quiescence.report` as ``ForecastEngine.quiescence`` does (the
+    model in use, the window, the seed, a record of this run's issues); the refits whose
+    window holds ``waves`` whole waves are kept and judged on the rows that follow them.
+    """
+    from ship_dmd_forecast.auto_startup import StartupForecaster
+    from ship_dmd_forecast.engine import ForecastEngine
+    from ship_dmd_forecast.quiescence import report
+    engine = ForecastEngine(config, background=False)
+    spw = engine.config['samples_per_wave']
+    records = {event[0]: {} for event in table}
+    issues = []
+
+    def on_forecast(result):
+        stamps, window = engine.grid.ring.window()
+        held = window.shape[0] // spw
+        startup = isinstance(engine.model_in_use, StartupForecaster)
+        for name, limits, t_op_waves, _ in table:
+            t_op = t_op_waves * engine.encounter_period
+            event = {**engine.config, 'quiescence_limits': [limit.text for limit in limits],
+                     'quiescence_t_op_s': t_op}
+            _, state, values = report(engine.model_in_use, window, engine.names, engine.grid.dt,
+                                      engine.steps, event, engine.encounter_period,
+                                      seed=engine.grid.rows, records=records[name],
+                                      stamp=float(stamps[-1]) / 1e9)
+            if held in waves:
+                issues.append((held, name, limits, t_op, int(stamps[-1]), window.copy(),
+                               dict(values), startup))
+
+    for _, kind, stamp, fields in messages:
+        engine.push(kind, stamp, fields, on_forecast)
+    if engine.resets:
+        return []                           # a gap in the run: not the state after one reset
+    stamps, rows = engine.grid.ring.window()
+    dt, mean = engine.grid.dt, MEAN_WAVES * spw
+    out = []
+    for held, name, limits, t_op, stamp, window, values, startup in issues:
+        n_op = window_length(t_op, dt)
+        origin = int(np.searchsorted(stamps, stamp))
+        future = rows[origin + 1:origin + 1 + n_op]
+        if len(future) < n_op or values['state'] == 'unavailable':
+            out.append((held, name, None, startup))
+            continue
+        common = {'names': names, 'dt': dt, 'limits': limits, 'mean_samples': mean}
+        recent = observed(window[-n_op:], t_op_s=t_op, history=window[:-n_op], **common)
+        out.append((held, name, {
+            'p': float(values['p_go_now_raw']), 'p_recal': float(values['p_go_now']),
+            'seen': observed(future, t_op_s=t_op, history=window, **common) == 0,
+            'clim': climatology(window, t_op_s=t_op, start_within_s=dt, **common),
+            'persist': recent == 0, 'origin': stamp,
+            'outcomes': int(values['recalibration_outcomes']), 'startup': startup}, startup))
+    return out
+
+
+def run_resets(label, path, case, values, names, args, first_origin_wave=0,
+               last_origin_wave=None):
+    """
+    Return ``{waves: per-event arrays}`` of the node's reports ``waves`` after a reset.
+
+    A run starts every ``args.run_spacing`` waves of the record (from ``first_origin_wave``)
+    and lasts until the outcome of its longest history's issue is in.
+    """
+    from ship_dmd_forecast.bagio.reader import read_bag
+    config = engine_config(case, args.paths)
+    bag = read_bag(path)
+    messages = sorted((int(topic.receive_ns[i]), kind, int(topic.stamps_ns[i]),
+                       topic.values[i]) for kind, topic in bag.topics.items()
+                      for i in range(len(topic)))
+    table = [event for event in events(values, names) if event[3] is None]
+    waves = sorted(set(args.history_waves))
+    period_ns = config['encounter_period'] * 1e9
+    span = (max(waves) + max(event[2] for event in table) + 1.5) * period_ns
+    first, last = messages[0][0], messages[-1][0]
+    if last_origin_wave is not None:
+        last = min(last, first + last_origin_wave * period_ns)
+    starts = np.arange(first + first_origin_wave * period_ns, last - span + 1,
+                       args.run_spacing * period_ns)
+    receive = np.array([m[0] for m in messages])
+    out = {h: {event[0]: {} for event in table} for h in waves}
+    counts = {h: [0, 0, 0] for h in waves}          # issues, start-up, not scored
+    began = time.perf_counter()
+    for start in starts:
+        low, high = np.searchsorted(receive, [start, start + span])
+        for held, name, row, startup in reset_run(messages[low:high], config, table, waves,
+                                                  names):
+            if name == table[0][0]:
+                counts[held][0] += 1
+                counts[held][1] += startup
+                counts[held][2] += row is None
+            for key, value in (row or {}).items():
+                out[held][name].setdefault(key, []).append(value)
+
+    def outcomes(h):
+        known = out[h][table[0][0]].get('outcomes', [])
+        return f'{np.median(known):.0f}' if known else 'none'
+    print(f'{label}: {len(starts)} runs from a reset every {args.run_spacing:g} waves, '
+          f'{time.perf_counter() - began:.0f} s; ' + '; '.join(
+              f'{h} waves: {c[0]} issues, {c[1]} from the start-up forecaster, {c[2]} not '
+              f'scored, median {outcomes(h)} outcomes in the recalibration of '
+              f'{table[0][0]}' for h, c in counts.items()), flush=True)
+    return {h: {name: {k: np.asarray(v, dtype=float) for k, v in row.items()}
+                for name, row in rows.items() if row} for h, rows in out.items()}
+
+
 def brier(p, seen):
     """Return the Brier score of probabilities ``p`` for outcomes ``seen`` (0/1)."""
     return float(np.mean((p - seen) ** 2))
@@ -292,10 +419,9 @@ def online(row, half_life=RECALIBRATION_HALF_LIFE_WAVES * SAMPLES_PER_WAVE):
 
 
 def skill(label, name, p, p_indep, clim, s, persist):
-    """Print one line of the skill of probabilities ``p``; return the reliability bins."""
-    bs, bs_clim, bs_indep = brier(p, s), brier(clim, s), brier(p_indep, s)
+    """Print one line of the skill of ``p`` (``p_indep`` None: no baseline); return the bins."""
+    bs, bs_clim = brier(p, s), brier(clim, s)
     bss = 1 - bs / bs_clim if bs_clim > 0 else float('nan')
-    bss_indep = 1 - bs_indep / bs_clim if bs_clim > 0 else float('nan')
     bins = reliability(p, s)
     gaps = [abs(m - f) for m, f, c in bins if c >= MIN_BIN]
     worst = (f'{max(gaps):.3f} ({len(gaps)} bins >= {MIN_BIN}, '
@@ -303,8 +429,14 @@ def skill(label, name, p, p_indep, clim, s, persist):
              f'the 95 % binomial interval; a calibrated forecast meets +-0.1 with '
              f'P {chance_within(bins):.2f})' if gaps else 'no bin >= 20')
     pod, far, csi = categorical(p, s)
+    if p_indep is None:
+        baseline = ''
+    else:
+        bs_indep = brier(p_indep, s)
+        bss_indep = 1 - bs_indep / bs_clim if bs_clim > 0 else float('nan')
+        baseline = f'indep-lead BSS {bss_indep:+.3f} | '
     line = (f'  {label} | {name} | n {s.size} | base {s.mean():.3f} | BS {bs:.4f} | '
-            f'clim {bs_clim:.4f} | BSS {bss:+.3f} | indep-lead BSS {bss_indep:+.3f} | '
+            f'clim {bs_clim:.4f} | BSS {bss:+.3f} | {baseline}'
             f'reliability max gap {worst}')
     if 'window' in name:
         fmt = (lambda v: 'n/a' if v is None else f'{v:.3f}')  # noqa: E731
@@ -318,7 +450,12 @@ def skill(label, name, p, p_indep, clim, s, persist):
 
 
 def summarise(label, results, figure_rows, pooled):
-    """Print the skill of one record, raw and recalibrated; keep the figure's rows."""
+    """
+    Print the skill of one record, raw and recalibrated; keep the figure's rows.
+
+    Recalibrated: by :func:`online` over the record, or as issued (``p_recal``, the runs
+    after a reset, which have no independent-lead baseline).
+    """
     for name, row in results.items():
         usable = np.isfinite(row['clim'])
         if not usable.any():
@@ -327,9 +464,11 @@ def summarise(label, results, figure_rows, pooled):
         s = row['seen'][usable].astype(bool)
         persist = (row['persist'][usable].astype(bool) if row['persist'].size
                    else np.zeros_like(s))
-        for kind, p in (('raw', row['p']), ('recalibrated', online(row))):
-            bins = skill(f'{label} [{kind}]', name, p[usable], row['p_indep'][usable],
-                         row['clim'][usable], s, persist)
+        indep = row['p_indep'][usable] if 'p_indep' in row else None
+        recalibrated = row['p_recal'] if 'p_recal' in row else online(row)
+        for kind, p in (('raw', row['p']), ('recalibrated', recalibrated)):
+            bins = skill(f'{label} [{kind}]', name, p[usable], indep, row['clim'][usable], s,
+                         persist)
             if kind == 'recalibrated':
                 figure_rows.setdefault(name, []).append((label, bins))
             pooled.setdefault((name, kind), []).append((p[usable], s))
@@ -431,7 +570,12 @@ def records(args):
         values, dt, names = load(path, case)
         window = ((0, DEVELOPMENT_WAVES) if args.development else
                   (DEVELOPMENT_WAVES, None) if label == '5415m_course_keeping' else (0, None))
-        results = run_record(label, values, dt, names, args, *window)
+        if args.history_waves:
+            results = {f'{name}, {held} waves after a reset': row for held, rows in
+                       run_resets(label, path, case, values, names, args, *window).items()
+                       for name, row in rows.items()}
+        else:
+            results = run_record(label, values, dt, names, args, *window)
         if args.raw:
             save(args.raw, label, results)
         yield label, results
@@ -454,10 +598,19 @@ def main(argv=None):
     parser.add_argument('--cache', type=pathlib.Path,
                         help='keep the fresh records here and reuse them on a later run')
     parser.add_argument('--figure', type=pathlib.Path,
-                        default=ROOT / 'docs' / 'quiescence' / 'reliability.png')
+                        help='default docs/quiescence/reliability.png, none after a reset')
+    parser.add_argument('--history-waves', nargs='*', type=int, default=[],
+                        help='score the node after a reset at these histories [waves]')
+    parser.add_argument('--run-spacing', type=float, default=2.0,
+                        help='waves between the resets of --history-waves')
     args = parser.parse_args(argv)
+    if any(waves < 1 for waves in args.history_waves) or args.run_spacing <= 0:
+        raise ValueError('--history-waves must be >= 1 and --run-spacing > 0')
     print(f'{time.strftime("%Y-%m-%d %H:%M")} load {os.getloadavg()[0]:.1f} '
           f'paths {args.paths} spacing {args.spacing} waves', flush=True)
+    if args.history_waves:
+        print(f'after a reset: histories {args.history_waves} waves, a reset every '
+              f'{args.run_spacing:g} waves', flush=True)
     figure_rows, pooled = {}, {}
     for label, results in records(args):
         summarise(label, results, figure_rows, pooled)
@@ -475,8 +628,9 @@ def main(argv=None):
         elif kind == 'raw':
             figure_rows.setdefault(name, []).append(('all records, raw', bins))
     print(f'{time.strftime("%Y-%m-%d %H:%M")} load {os.getloadavg()[0]:.1f}')
-    if figure_rows:
-        figure(figure_rows, args.figure)
+    reset = any('after a reset' in name for name in figure_rows)
+    if figure_rows and (args.figure or not reset):
+        figure(figure_rows, args.figure or ROOT / 'docs' / 'quiescence' / 'reliability.png')
     return 0
 
 
