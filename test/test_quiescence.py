@@ -10,7 +10,7 @@ from scipy.special import erf
 from scipy.stats import norm
 from ship_dmd_forecast.control import point_vertical_motion
 from ship_dmd_forecast.messages import euler_to_quaternion
-from ship_dmd_forecast.quiescence import (assess, climatology, key_values, observed,
+from ship_dmd_forecast.quiescence import (assess, climatology, key_values, LEVELS, observed,
                                           parse_limit, parse_limits, PRESETS, unavailable)
 
 DT = 0.5
@@ -439,3 +439,62 @@ def test_recalibration_keeps_the_probabilities_coherent(t_op_s):
     lowered = recalibrate(q, lambda p: 0.5 * np.asarray(p), 0.8)
     np.testing.assert_array_equal(lowered.p_within, q.p_within)
     assert lowered.p_window == q.p_window
+
+
+def test_engine_first_forecast_at_start_up_has_a_consistent_assessment():
+    """
+    The engine's first calm-window report (its start-up forecaster) is finite and coherent.
+
+    Checked against the start-up forecaster's own paths counted here: a start completes where
+    every lead of its ``n_op`` is within every ``dev`` limit (deviation from the mean of the
+    last 8 waves), and a longer operation never completes more often from the same start.
+    """
+    from ship_dmd_forecast.auto_startup import StartupForecaster
+    from ship_dmd_forecast.engine import ForecastEngine
+    from ship_dmd_forecast.quiescence import report
+    from test_engine import messages, VARIABLES
+    limits = ['heave dev 0.6 m', 'pitch dev 0.03 rad']
+    config = {'method': 'auto', 'variables': VARIABLES, 'niw': 8, 'nde': 0, 'nts': 2,
+              'now': 2, 'encounter_period': 2.0, 'max_gap_s': 0.5, 'history_waves': 16,
+              'quiescence_limits': limits, 'quiescence_t_op_s': 1.0, 'quiescence_paths': 400}
+    engine = ForecastEngine(config)
+    first = []
+    for kind, stamp, fields in messages(0.0, 40.0, 2.0):
+        engine.push(kind, stamp, fields, on_forecast=first.append)
+        if first:
+            break
+    assert isinstance(engine.model_in_use, StartupForecaster)      # no selection yet
+    level, message, pairs = engine.quiescence()
+    values = dict(pairs)
+    assert message in ('go', 'amber', 'no-go') and level == LEVELS[message]
+    within = np.array(values['p_within'].split(','), dtype=float)
+    complete = np.array(values['p_complete'].split(','), dtype=float)
+    steps, n_op = engine.steps, 16                                  # T_op 1 s, dt 1/16 s
+    assert within.size == steps and complete.size == steps - n_op + 1
+    assert np.all((within >= 0) & (within <= 1)) and np.all((complete >= 0) & (complete <= 1))
+    # no outcome yet: the recalibration is the identity
+    assert values['recalibration_outcomes'] == '0'
+    assert values['p_go_now'] == values['p_go_now_raw'] == f'{complete[0]:.3f}'
+    # the probabilities are those of the start-up forecaster's paths, counted here
+    _, window = engine.grid.ring.window()
+    paths = engine.model_in_use.sample_paths(steps, 400, seed=engine.grid.rows)
+    inside = np.ones(paths.shape[:2], dtype=bool)
+    for text in limits:
+        name, _, threshold, _ = text.split()
+        j = VARIABLES.index(name)
+        mean = window[-8 * 32:, j].mean()
+        inside &= np.abs(paths[:, :, j] - mean) <= float(threshold)
+    counted = np.array([inside[:, s:s + n_op].all(axis=1).mean()
+                        for s in range(steps - n_op + 1)])
+    np.testing.assert_allclose(complete, counted, atol=6e-4)
+    np.testing.assert_allclose(within, inside.mean(axis=0), atol=6e-4)
+    assert 0.0 < counted.mean() < 1.0                               # not a trivial answer
+    confident = np.flatnonzero(complete >= 0.9)
+    assert message == ('no-go' if not confident.size else 'go' if confident[0] == 0
+                       else 'amber')
+    # the same paths for an operation twice as long: never more likely from any start
+    _, _, longer = report(engine.model_in_use, window, engine.names, engine.grid.dt, steps,
+                          {**engine.config, 'quiescence_t_op_s': 2.0}, 2.0, seed=engine.grid.rows)
+    twice = np.array(dict(longer)['p_complete'].split(','), dtype=float)
+    assert twice.size == complete.size - n_op
+    assert np.all(twice <= complete[:twice.size] + 1e-9)
