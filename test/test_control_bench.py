@@ -1,23 +1,14 @@
 # Copyright 2026 ship_dmd_forecast contributors
 # SPDX-License-Identifier: Apache-2.0
 """The control bench's logic: the limit's origins and leads, merging, the preview's skill."""
-import importlib.util
-from pathlib import Path
-
 import numpy as np
 import pytest
 from ship_dmd_forecast.control.closed_loop import PointForecast
 
-ROOT = Path(__file__).resolve().parents[1]
-
 
 @pytest.fixture(scope='module')
-def bench():
-    spec = importlib.util.spec_from_file_location('bench_control',
-                                                  ROOT / 'bench' / 'bench_control.py')
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+def bench(load_bench):
+    return load_bench('bench_control')
 
 
 def test_limit_origins_use_the_rows_at_or_before_the_stamp(bench):

@@ -1,24 +1,16 @@
 # Copyright 2026 ship_dmd_forecast contributors
 # SPDX-License-Identifier: Apache-2.0
 """The ceiling bench's logic: the limit's forecasts, its errors, the known-future paths."""
-import importlib.util
-from pathlib import Path
-
 import numpy as np
 import pytest
 from ship_dmd_forecast.evaluation.limit import limit_lags
 
-ROOT = Path(__file__).resolve().parents[1]
 SAMPLES_PER_WAVE = 32
 
 
 @pytest.fixture(scope='module')
-def bench():
-    spec = importlib.util.spec_from_file_location(
-        'bench_quiescence_limit', ROOT / 'bench' / 'bench_quiescence_limit.py')
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+def bench(load_bench):
+    return load_bench('bench_quiescence_limit')
 
 
 def relaxation(lags, gain=0.5, level=2.0):
