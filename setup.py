@@ -18,7 +18,7 @@ setup(
         ('share/' + PACKAGE + '/config', glob('config/*.yaml')),
     ],
     install_requires=['setuptools', 'numpy', 'scipy', 'mcap', 'mcap-ros2-support', 'rosbags',
-                      'osqp', 'tqdm'],
+                      'osqp', 'tqdm', 'PyYAML'],
     extras_require={
         'test': ['pytest', 'pydmd', 'shipmmg==0.0.11'],
         'report': ['matplotlib'],
