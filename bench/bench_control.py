@@ -41,7 +41,8 @@ sweep of 4, 16, 64 s; the default the first 2400 s and 4, 8, 16, 32, 64 s (strok
 latency). The main grid is stroke 0.5, 1, 2 sd x latency 0, 0.3 s at a 32 s horizon (full
 scale). Cells run in ``--jobs`` processes, the targets' cells (1 sd) first, and are appended
 to ``results/control/cells.jsonl`` as they finish; ``--report`` prints the table and draws
-the figure (``docs/control/residual_vs_stroke.png``) from that file.
+the figure from that file (by default beside it in ``--out``, so that a run never rewrites the
+documentation: ``--report --figure docs/control/residual_vs_stroke.png`` does).
 """
 import argparse
 import json
@@ -528,8 +529,9 @@ def main():
                         help='only print the table and draw the figure of the saved cells')
     parser.add_argument('--out', type=Path, default=ROOT / 'results' / 'control')
     parser.add_argument('--figure', type=Path,
-                        default=ROOT / 'docs' / 'control' / 'residual_vs_stroke.png')
+                        help='the figure [default: OUT/residual_vs_stroke.png]')
     args = parser.parse_args()
+    args.figure = args.figure or args.out / 'residual_vs_stroke.png'
     duration = args.duration_s or (900.0 if args.quick else 2400.0)
     horizons = args.horizons or ((4.0, 16.0, 64.0) if args.quick
                                  else (4.0, 8.0, 16.0, 32.0, 64.0))

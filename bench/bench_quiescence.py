@@ -230,6 +230,7 @@ def reset_run(messages, config, table, waves, names):
     :func:`ship_dmd_forecast.quiescence.report` as ``ForecastEngine.quiescence`` does (the
     model in use, the window, the seed, a record of this run's issues); the refits whose
     window holds ``waves`` whole waves are kept and judged on the rows that follow them.
+    None if the grid reset during the run (the caller counts it).
     """
     from ship_dmd_forecast.auto_startup import StartupForecaster
     from ship_dmd_forecast.engine import ForecastEngine
@@ -258,7 +259,7 @@ def reset_run(messages, config, table, waves, names):
     for _, kind, stamp, fields in messages:
         engine.push(kind, stamp, fields, on_forecast)
     if engine.resets:
-        return []                           # a gap in the run: not the state after one reset
+        return None                         # a gap in the run: not the state after one reset
     stamps, rows = engine.grid.ring.window()
     dt, mean = engine.grid.dt, MEAN_WAVES * spw
     out = []
@@ -306,11 +307,13 @@ def run_resets(label, path, case, values, names, args, first_origin_wave=0,
     receive = np.array([m[0] for m in messages])
     out = {h: {event[0]: {} for event in table} for h in waves}
     counts = {h: [0, 0, 0] for h in waves}          # issues, start-up, not scored
+    dropped = 0                                     # runs with a grid reset inside
     began = time.perf_counter()
     for start in starts:
         low, high = np.searchsorted(receive, [start, start + span])
-        for held, name, row, startup in reset_run(messages[low:high], config, table, waves,
-                                                  names):
+        issued = reset_run(messages[low:high], config, table, waves, names)
+        dropped += issued is None
+        for held, name, row, startup in issued or []:
             if name == table[0][0]:
                 counts[held][0] += 1
                 counts[held][1] += startup
@@ -321,8 +324,9 @@ def run_resets(label, path, case, values, names, args, first_origin_wave=0,
     def outcomes(h):
         known = out[h][table[0][0]].get('outcomes', [])
         return f'{np.median(known):.0f}' if known else 'none'
-    print(f'{label}: {len(starts)} runs from a reset every {args.run_spacing:g} waves, '
-          f'{time.perf_counter() - began:.0f} s; ' + '; '.join(
+    print(f'{label}: {len(starts)} runs from a reset every {args.run_spacing:g} waves '
+          f'({dropped} dropped: a grid reset inside), {time.perf_counter() - began:.0f} s; '
+          + '; '.join(
               f'{h} waves: {c[0]} issues, {c[1]} from the start-up forecaster, {c[2]} not '
               f'scored, median {outcomes(h)} outcomes in the recalibration of '
               f'{table[0][0]}' for h, c in counts.items()), flush=True)

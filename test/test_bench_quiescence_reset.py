@@ -38,3 +38,11 @@ def test_an_issue_is_judged_on_later_rows_only(bench):
     # the later rows decide the outcome: within 1.5 m of the mean until the heave triples
     assert calm[8]['seen'] and not rough[8]['seen']
     assert calm[8]['startup'] and calm[8]['outcomes'] == 0
+
+
+def test_a_run_with_a_grid_reset_is_returned_as_dropped(bench):
+    # a 1 s silence (max_gap_s 0.5) resets the grid: the run is not one reset's state
+    items = [(stamp, kind, stamp, fields) for kind, stamp, fields in messages(0.0, 30.0, 2.0)
+             if not 10.0 * NS < stamp < 11.0 * NS]
+    table = [('heave 1 wave', parse_limits(['heave dev 1.5 m']), 1, None)]
+    assert bench.reset_run(items, CONFIG, table, [8, 10], VARIABLES) is None
