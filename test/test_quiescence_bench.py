@@ -1,19 +1,13 @@
 # Copyright 2026 ship_dmd_forecast contributors
 # SPDX-License-Identifier: Apache-2.0
 """The calm-window bench's events: heave where the record has it, roll events always."""
-from pathlib import Path
-import runpy
-from types import SimpleNamespace
-
 import numpy as np
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
-
 
 @pytest.fixture(scope='module')
-def bench():
-    return SimpleNamespace(**runpy.run_path(str(ROOT / 'bench' / 'bench_quiescence.py')))
+def bench(load_bench):
+    return load_bench('bench_quiescence')
 
 
 def record(columns):
