@@ -43,10 +43,11 @@ from .auto_climatology import (BLEND_LEADS, CLIMATE_STARTS_PER_WAVE, CLIMATE_WAV
 from .auto_damping import damped, free_growth, MAX_GROWTH, prefix_spread
 from .auto_paper import PaperSetup, with_paper
 from .auto_paths import draw_paths, error_library, path_library, random_source
-from .auto_selection import (backtest_origins, Candidate, candidate_sets, combination_weights,
-                             COMBINE_POOL_LEADS, DEFAULT_CANDIDATES, DEFAULT_COMBINE,
-                             DEFAULT_MARGIN, LONG_HISTORY_WAVES, MIN_TRAINING_WAVES,
-                             OVERFIT_RATIO, POOL_LEADS, pooled, prefix_means, select_per_wave)
+from .auto_selection import (backtest_origins, backtest_truth, Candidate, candidate_sets,
+                             combination_weights, COMBINE_POOL_LEADS, DEFAULT_CANDIDATES,
+                             DEFAULT_COMBINE, DEFAULT_MARGIN, LONG_HISTORY_WAVES,
+                             MIN_TRAINING_WAVES, OVERFIT_RATIO, POOL_LEADS, pooled, prefix_means,
+                             select_per_wave)
 from .baselines import modal_table, recursive_forecast
 from .validation import check_int, checked_steps, validated_snapshots
 
@@ -280,9 +281,7 @@ class AutoForecaster:
         coefficients = self._models.fit(x, origins)     # forgets the refits' Grams
         forecasts = self._models.forecast(x, origins, coefficients, steps)
         # Backtests: origins[1:], truth x[o + h - 1] for lead h where it exists.
-        index = origins[1:, None] + np.arange(steps)
-        valid = (index < length)[..., None]                                   # (J-1, H, 1)
-        truth = np.where(valid, x[np.minimum(index, length - 1)], 0.0)
+        truth, valid = backtest_truth(x, origins[1:], steps)                  # (J-1, H, .)
         anchors = self._anchors(x, origins, truth, valid)                     # (J, n)
         truth = valid * (truth - anchors[1:, None])
         if self.combine:

@@ -455,6 +455,17 @@ def backtest_origins(length, history, steps, samples_per_wave):
     return length - samples_per_wave * np.arange((length - first) // samples_per_wave + 1)
 
 
+def backtest_truth(x, origins, steps):
+    """
+    Return the truth (J, H, n) from every origin ``o``, ``x[o + h]`` (0 past the end), and mask.
+
+    The mask (J, H, 1) is true where ``o + h`` is inside ``x``.
+    """
+    index = origins[:, None] + np.arange(steps)
+    valid = (index < x.shape[0])[..., None]
+    return np.where(valid, x[np.minimum(index, x.shape[0] - 1)], 0.0), valid
+
+
 def select_per_wave(errors, origins, length, samples_per_wave, now, naive, incumbent, margin,
                     ill_posed, half_life=None):
     """

@@ -25,7 +25,7 @@ from .auto_climatology import (CLIMATE_STARTS_PER_WAVE, CLIMATE_WAVES, climatolo
                                slew_limited)
 from .auto_paper import paper_evidence, PaperSetup
 from .auto_paths import draw_paths, error_library, path_library, random_source
-from .auto_selection import MIN_TRAINING_WAVES
+from .auto_selection import backtest_truth, MIN_TRAINING_WAVES
 from .validation import check_int, checked_steps, validated_snapshots
 
 __all__ = ['StartupForecaster', 'persistent_variables']
@@ -87,12 +87,9 @@ def admd_evidence(climate, admd, x, origins, samples_per_wave):
     leads; past the longest lead a backtest reaches, the weight of that lead (1 where no
     backtest is scored: the paper's forecast, untested).
     """
-    steps = climate.shape[1]
-    index = origins[1:, None] + np.arange(steps)
-    valid = (index < x.shape[0])[..., None]                               # (J-1, H, 1)
+    observed, valid = backtest_truth(x, origins[1:], climate.shape[1])   # (J-1, H, .)
     if not valid.any():
         return np.ones(climate.shape[1:])
-    observed = np.where(valid, x[np.minimum(index, x.shape[0] - 1)], 0.0)
     weight = paper_evidence(climate, admd, observed, valid, samples_per_wave)
     reach = int(np.flatnonzero(valid.any(axis=(0, 2)))[-1])
     weight[reach + 1:] = weight[reach]
