@@ -165,9 +165,9 @@ class StartupForecaster:
         # the final origin first, then every quarter wave back to the ADMD's first window
         origins = np.arange(x.shape[0], self.minimum_samples - 1, -max(1, spw // 4))
         climate = climatological_forecast(x, origins, steps, self.drifting, x.shape[0])
-        admd = np.concatenate([self._admd.forecast(steps)[None], self.paper.forecasts(
-            x, origins[1:], spw, steps, dt)]) if origins.size > 1 else \
-            self._admd.forecast(steps)[None]
+        admd = self._admd.forecast(steps)[None]
+        if origins.size > 1:
+            admd = np.concatenate([admd, self.paper.forecasts(x, origins[1:], spw, steps, dt)])
         self.weight = admd_evidence(climate, admd, x, origins, spw)
         forecast = self.weight * admd[0] + (1.0 - self.weight) * climate[0]
         cap = MAX_STEP_RATIO * largest_step(x, origins[:1], spw)
